@@ -1,0 +1,143 @@
+"""Robots from Denavit-Hartenberg parameters, standard or modified (Craig's) convention.
+
+Standard DH (Spong, Corke): the link transform is ``Rz(theta) Tz(d) Tx(a) Rx(alpha)``, the
+joint moving ``theta`` (revolute) or ``d`` (prismatic) about or along the z axis of the
+*previous* frame. Modified DH (Craig, Khalil): ``Rx(alpha) Tx(a) Rz(theta) Tz(d)``, with
+``alpha, a`` those of the previous link and the joint on the z axis of its *own* frame.
+
+In both, kinedyn's link frame ``i`` is DH frame ``i``, and the link's centre of mass and
+inertia are given in it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from kinedyn.errors import ModelError
+from kinedyn.model.robot import JOINT_KINDS, Joint, Link, Robot, _is_symbolic
+
+__all__ = ["DHRow", "robot_from_dh", "dh_transform"]
+
+
+@dataclass(frozen=True)
+class DHRow:
+    """One DH row: the link's geometry, joint and (optionally) inertial data.
+
+    ``theta`` [rad] and ``d`` [m] are the joint's offsets: the joint variable adds to
+    ``theta`` (revolute) or ``d`` (prismatic). ``com`` [m] and ``inertia`` [kg m^2, about the
+    centre of mass] are in the DH frame of this link.
+    """
+
+    a: Any = 0.0
+    alpha: Any = 0.0
+    d: Any = 0.0
+    theta: Any = 0.0
+    kind: str = "revolute"
+    name: str | None = None
+    link_name: str | None = None
+    mass: Any = 0.0
+    com: Any = (0.0, 0.0, 0.0)
+    inertia: Any = field(default_factory=lambda: np.zeros((3, 3)))
+    lower: float = -np.inf
+    upper: float = np.inf
+    velocity: float = np.inf
+    effort: float = np.inf
+    armature: float = 0.0
+    damping: float = 0.0
+    friction: float = 0.0
+
+
+_ROW_FIELDS = {f.name for f in fields(DHRow)}
+
+
+def _as_row(row: Any, i: int) -> DHRow:
+    if isinstance(row, DHRow):
+        return row
+    if isinstance(row, Mapping):
+        unknown = set(row) - _ROW_FIELDS
+        if unknown:
+            raise ModelError(f"DH row {i}: unknown keys {sorted(unknown)} "
+                             f"(known: {sorted(_ROW_FIELDS)})", f"row {i}", row)
+        return DHRow(**row)
+    if isinstance(row, (tuple, list)) and 4 <= len(row) <= 5:
+        return DHRow(*row)
+    raise ModelError(f"DH row {i}: expected a DHRow, a dict or a tuple "
+                     f"(a, alpha, d, theta[, kind]), given {row!r}", f"row {i}", row)
+
+
+def _math(symbolic: bool):
+    if symbolic:
+        import sympy as sp
+
+        return sp.cos, sp.sin, lambda rows: np.array(rows, dtype=object)
+    return np.cos, np.sin, lambda rows: np.array(rows, dtype=float)
+
+
+def dh_transform(a, alpha, d, theta, convention: str = "standard") -> np.ndarray:
+    """The ``(4, 4)`` DH link transform (numbers, or sympy expressions as an object array)."""
+    cos, sin, arr = _math(_is_symbolic(a, alpha, d, theta))
+    ct, st, ca, sa = cos(theta), sin(theta), cos(alpha), sin(alpha)
+    if convention == "standard":  # Rz(theta) Tz(d) Tx(a) Rx(alpha)
+        return arr([[ct, -st * ca, st * sa, a * ct],
+                    [st, ct * ca, -ct * sa, a * st],
+                    [0, sa, ca, d],
+                    [0, 0, 0, 1]])
+    if convention == "modified":  # Rx(alpha) Tx(a) Rz(theta) Tz(d)
+        return arr([[ct, -st, 0, a],
+                    [st * ca, ct * ca, -sa, -d * sa],
+                    [st * sa, ct * sa, ca, d * ca],
+                    [0, 0, 0, 1]])
+    raise ModelError(f"unknown DH convention {convention!r} (expected 'standard' or "
+                     "'modified')", "convention", convention)
+
+
+def robot_from_dh(rows: Sequence[Any], convention: str = "standard", *, name: str = "dh_robot",
+                  gravity: Any = (0.0, 0.0, -9.81), tool: Any = None, base_name: str = "base",
+                  tip_name: str = "tool", source: str = "") -> Robot:
+    """A :class:`Robot` from DH rows.
+
+    Args:
+        rows: one per joint, base to tip: :class:`DHRow`, a dict of its fields, or a tuple
+            ``(a, alpha, d, theta[, kind])`` [m, rad].
+        convention: ``"standard"`` or ``"modified"``.
+        gravity: ``(3,)`` [m/s^2] in the base frame.
+        tool: ``(4, 4)`` end-effector pose in the last DH frame (identity by default).
+
+    >>> r = robot_from_dh([(1.0, 0, 0, 0), (1.0, 0, 0, 0)], name="two")
+    >>> r.n, r.kinds
+    (2, ('revolute', 'revolute'))
+    """
+    if convention not in ("standard", "modified"):
+        raise ModelError(f"unknown DH convention {convention!r} (expected 'standard' or "
+                         "'modified')", "convention", convention)
+    if len(rows) == 0:
+        raise ModelError("robot_from_dh: no DH rows given", "rows")
+    joints, links = [], []
+    for i, raw in enumerate(rows):
+        row = _as_row(raw, i)
+        if row.kind not in JOINT_KINDS:
+            raise ModelError(f"DH row {i}: unknown joint kind {row.kind!r} (expected one of "
+                             f"{', '.join(JOINT_KINDS)})", f"row {i}", row.kind)
+        F = dh_transform(row.a, row.alpha, row.d, row.theta, convention)
+        if convention == "modified":
+            axis, point = np.array([0.0, 0.0, 1.0]), np.zeros(3)
+        else:
+            # The joint moves before F, about the previous frame's z: in this link's axes that
+            # is the axis R^T z through the previous origin -R^T p.
+            R, p = F[:3, :3], F[:3, 3]
+            axis = R.T @ np.array([0, 0, 1])
+            point = -(R.T @ p)
+            if row.kind == "prismatic":
+                point = np.zeros(3)
+        jname = row.name or f"joint{i + 1}"
+        joints.append(Joint(
+            jname, row.kind, F, axis, point, lower=row.lower, upper=row.upper,
+            velocity=row.velocity, effort=row.effort, armature=row.armature,
+            damping=row.damping, friction=row.friction,
+            dh=(row.a, row.alpha, row.d, row.theta, convention)))
+        links.append(Link(row.link_name or f"link{i + 1}", row.mass, row.com, row.inertia))
+    return Robot(name, tuple(joints), tuple(links), gravity=gravity,
+                 tool=np.eye(4) if tool is None else tool, base_name=base_name,
+                 tip_name=tip_name, source=source)
