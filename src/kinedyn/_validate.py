@@ -13,21 +13,22 @@ def joint_array(x, n: int, name: str) -> np.ndarray:
     """
     if type(x) is not np.ndarray or x.dtype != np.float64 or not x.flags.c_contiguous:
         try:
-            x = np.ascontiguousarray(x, dtype=np.float64)
+            x = np.asarray(x, dtype=np.float64)
         except (TypeError, ValueError):
             raise ShapeError(name, f"(..., {n})", None,
                              f"not a numeric array: {x!r:.80}") from None
     if x.ndim == 0 or x.shape[-1] != n:
         raise ShapeError(name, f"(..., {n})", x.shape)
-    return x
+    return x if x.flags.c_contiguous else np.ascontiguousarray(x)
 
 
 def not_finite(name: str, x: np.ndarray) -> ShapeError:
     """The error for an input holding NaN or inf (the kernels detect it)."""
     bad = np.argwhere(~np.isfinite(x))
     where = tuple(int(i) for i in bad[0]) if len(bad) else ()
-    return ShapeError(name, "finite values", x.shape,
-                      f"non-finite value {x[where] if where else x!r} at index {where}")
+    value = float(x[where]) if where else x
+    return ShapeError(name, "finite values", None,
+                      f"non-finite value {value} at index {where} (shape {x.shape})")
 
 
 def batch_pair(a: np.ndarray, b: np.ndarray, names: tuple[str, str]):

@@ -90,8 +90,11 @@ def fk_tuple(J, G, q):
 
 @njit(cache=True)
 def fk_one(J, G, q, out):
-    """End-effector pose of one configuration into ``out`` (4, 4)."""
+    """End-effector pose of one configuration into ``out`` (4, 4); False if q is not finite."""
+    if not all_finite(q):
+        return False
     write_pose(fk_tuple(J, G, q), out)
+    return True
 
 
 @njit(cache=True, parallel=True)
@@ -134,8 +137,11 @@ def jacobian_one(J, G, q, local, out):
     """Geometric Jacobian (6, n) of the end-effector origin, rows [v; w].
 
     World axes, or end-effector axes when ``local``. The first pass leaves each joint's axis
-    point in the linear rows; the second turns it into ``z x (p_E - o)``.
+    point in the linear rows; the second turns it into ``z x (p_E - o)``. Returns False (and
+    leaves ``out`` undefined) if ``q`` is not finite.
     """
+    if not all_finite(q):
+        return False
     n = J.shape[0]
     X = IDENTITY
     for i in range(n):
@@ -162,6 +168,7 @@ def jacobian_one(J, G, q, local, out):
                 out[r, i] = X[0] * a0 + X[3] * a1 + X[6] * a2
                 out[r + 1, i] = X[1] * a0 + X[4] * a1 + X[7] * a2
                 out[r + 2, i] = X[2] * a0 + X[5] * a1 + X[8] * a2
+    return True
 
 
 @njit(cache=True, parallel=True)

@@ -3,12 +3,21 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinedyn._fastcall import entry
 from kinedyn._validate import batch_pair, joint_array, not_finite
 from kinedyn.compiled import compiled
 from kinedyn.errors import ShapeError
 from kinedyn.kinematics import _kernels as K
 
 __all__ = ["fk", "link_poses", "jacobian", "jacobian_dot_qd"]
+
+_F8 = np.dtype(np.float64)
+_FAST: dict[str, object] = {}  # kernel name -> entry point for the canonical argument types
+
+
+def _canonical(q, n: int) -> bool:
+    """True for the common single-configuration call: a contiguous float64 array (n,)."""
+    return type(q) is np.ndarray and q.dtype == _F8 and q.shape == (n,) and q.strides == (8,)
 
 
 def _q(robot, q, name="q"):
@@ -34,6 +43,13 @@ def fk(robot, q) -> np.ndarray:
     >>> kd.fk(arm, [0.0, np.pi / 2])[:3, 3].round(12)
     array([1. , 0.5, 0. ])
     """
+    c = robot._cache.get("compiled") or compiled(robot)
+    if _canonical(q, c.n):
+        out = np.empty((4, 4))
+        fn = _FAST.get("fk") or _FAST.setdefault("fk", entry(K.fk_one, c.J, c.G, q, out))
+        if fn(c.J, c.G, q, out):
+            return out
+        raise not_finite("q", q)
     c, q = _q(robot, q)
     if q.ndim == 1:
         out = np.empty((4, 4))
@@ -80,8 +96,16 @@ def jacobian(robot, q, frame: str = "world") -> np.ndarray:
     """
     if frame not in ("world", "local"):
         raise ShapeError("frame", "'world' or 'local'", frame, f"unknown frame {frame!r}")
-    c, q = _q(robot, q)
     local = frame == "local"
+    c = robot._cache.get("compiled") or compiled(robot)
+    if _canonical(q, c.n):
+        out = np.empty((6, c.n))
+        fn = _FAST.get("jac") or _FAST.setdefault("jac", entry(K.jacobian_one, c.J, c.G, q,
+                                                               local, out))
+        if fn(c.J, c.G, q, local, out):
+            return out
+        raise not_finite("q", q)
+    c, q = _q(robot, q)
     if q.ndim == 1:
         out = np.empty((6, c.n))
         K.jacobian_one(c.J, c.G, q, local, out)

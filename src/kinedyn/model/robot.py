@@ -41,18 +41,22 @@ def _is_symbolic(*values: Any) -> bool:
     return False
 
 
-def _frozen(value: Any, shape: tuple[int, ...], what: str, element: str) -> np.ndarray:
-    """A read-only float array of ``shape`` (or an object array when it holds symbols)."""
+def _frozen(value: Any, shape: tuple[int, ...], what: str, label: str,
+            element: str | None = None) -> np.ndarray:
+    """A read-only float array of ``shape`` (or an object array when it holds symbols).
+
+    ``label`` starts the error message ("joint 'j1'"); ``element`` is the bare name.
+    """
     symbolic = _is_symbolic(value)
     try:
         arr = np.array(value, dtype=object if symbolic else float)
     except (TypeError, ValueError) as exc:
-        raise ModelError(f"{element}: {what} is not numeric ({exc})", element, value) from None
+        raise ModelError(f"{label}: {what} is not numeric ({exc})", element, value) from None
     if arr.shape != shape:
-        raise ModelError(f"{element}: {what} must have shape {shape}, given {arr.shape}",
+        raise ModelError(f"{label}: {what} must have shape {shape}, given {arr.shape}",
                          element, value)
     if not symbolic and not np.all(np.isfinite(arr)):
-        raise ModelError(f"{element}: {what} has non-finite entries {arr.tolist()}",
+        raise ModelError(f"{label}: {what} has non-finite entries {arr.tolist()}",
                          element, value)
     arr.setflags(write=False)
     return arr
@@ -97,8 +101,8 @@ class Joint:
             raise ModelError(f"{name}: unknown joint kind {self.kind!r} "
                              f"(expected one of {', '.join(JOINT_KINDS)})", self.name, self.kind)
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
-        set_("origin", _frozen(self.origin, (4, 4), "origin", name))
-        axis = _frozen(self.axis, (3,), "axis", name)
+        set_("origin", _frozen(self.origin, (4, 4), "origin", name, self.name))
+        axis = _frozen(self.axis, (3,), "axis", name, self.name)
         if axis.dtype != object:
             norm = float(np.linalg.norm(axis))
             if norm < 1e-12:
@@ -106,7 +110,7 @@ class Joint:
             axis = axis / norm
             axis.setflags(write=False)
         set_("axis", axis)
-        set_("point", _frozen(self.point, (3,), "point", name))
+        set_("point", _frozen(self.point, (3,), "point", name, self.name))
         for k in ("lower", "upper", "velocity", "effort", "armature", "damping", "friction"):
             v = getattr(self, k)
             if _is_symbolic(v):
@@ -152,8 +156,8 @@ class Link:
     def __post_init__(self) -> None:
         name = f"link {self.name!r}"
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
-        set_("com", _frozen(self.com, (3,), "com", name))
-        set_("inertia", _frozen(self.inertia, (3, 3), "inertia", name))
+        set_("com", _frozen(self.com, (3,), "com", name, self.name))
+        set_("inertia", _frozen(self.inertia, (3, 3), "inertia", name, self.name))
         if _is_symbolic(self.mass) or self.com.dtype == object or self.inertia.dtype == object:
             return
         try:
@@ -301,8 +305,8 @@ class Robot:
                     raise ModelError(f"robot {self.name!r}: duplicate {what} name {item.name!r}",
                                      item.name)
                 seen.add(item.name)
-        set_("gravity", _frozen(self.gravity, (3,), "gravity", f"robot {self.name!r}"))
-        set_("tool", _frozen(self.tool, (4, 4), "tool", f"robot {self.name!r}"))
+        set_("gravity", _frozen(self.gravity, (3,), "gravity", f"robot {self.name!r}", self.name))
+        set_("tool", _frozen(self.tool, (4, 4), "tool", f"robot {self.name!r}", self.name))
         set_("_cache", {})
 
     # -- sizes and names ---------------------------------------------------------------
