@@ -1,0 +1,149 @@
+"""``kinedyn tour``: a guided run over the built-in models that shows, with real numbers,
+what kinedyn does. Each section returns text; the command line prints it."""
+from __future__ import annotations
+
+import time
+from typing import Callable, Iterator
+
+import numpy as np
+
+import kinedyn as kd
+from kinedyn.spatial import matrix_to_rpy
+
+
+def _head(title: str) -> str:
+    return f"== {title} " + "=" * max(0, 74 - len(title))
+
+
+def models() -> str:
+    lines = [_head("Built-in robots (kd.models)")]
+    for name in kd.models.names():
+        r = kd.models.load(name)
+        kinds = "".join("R" if k == "revolute" else "P" for k in r.kinds)
+        lines.append(f"  {name:<9} {r.n} DoF  {kinds:<7} {r.source}")
+    return "\n".join(lines)
+
+
+def kinematics() -> str:
+    arm = kd.models.planar2r(l1=1.0, l2=0.8)
+    q = np.array([0.4, 0.9])
+    X = kd.fk(arm, q)
+    x1 = np.cos(q[0]) + 0.8 * np.cos(q.sum())
+    x2 = np.sin(q[0]) + 0.8 * np.sin(q.sum())
+    puma = kd.models.load("puma560")
+    qp = np.array([0.0, 0.7854, 3.1416, 0.0, 0.7854, 0.0])
+    Xp = kd.fk(puma, qp)
+    J = kd.jacobian(puma, qp)
+    sv = np.linalg.svd(J, compute_uv=False)
+    t0 = time.perf_counter()
+    batch = np.random.default_rng(0).uniform(-np.pi, np.pi, (10_000, 6))
+    kd.fk(puma, batch)
+    dt = time.perf_counter() - t0
+    return "\n".join([
+        _head("Forward kinematics and Jacobians"),
+        f"planar2r (l1 = 1, l2 = 0.8) at q = {q}:",
+        f"  kd.fk -> x1 = {X[0, 3]:.12f}, x2 = {X[1, 3]:.12f}, x3 = {matrix_to_rpy(X[:3, :3])[2]:.12f}",
+        f"  SPEC  -> x1 = {x1:.12f}, x2 = {x2:.12f}, x3 = q1 + q2 = {q.sum():.12f}",
+        f"puma560 at q = {qp}:",
+        f"  position [m] {Xp[:3, 3]}, rpy [rad] {matrix_to_rpy(Xp[:3, :3])}",
+        f"  Jacobian singular values {sv}  (manipulability {np.prod(sv):.4g})",
+        f"  10 000 poses in one batched call: {dt * 1e3:.1f} ms",
+    ])
+
+
+def dynamics() -> str:
+    l1, lc1, lc2, m1, m2, I1, I2, g0 = 1.0, 0.5, 0.4, 2.0, 1.5, 0.2, 0.1, 9.81
+    arm = kd.models.planar2r(l1=l1, l2=0.8, lc1=lc1, lc2=lc2, m1=m1, m2=m2, I1=I1, I2=I2)
+    q, qd = np.array([0.4, 0.9]), np.array([0.5, -1.2])
+    M = kd.mass_matrix(arm, q)
+    C = kd.coriolis_matrix(arm, q, qd)
+    g = kd.gravity_vector(arm, q)
+    h = m2 * l1 * lc2 * np.sin(q[1])
+    M11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * np.cos(q[1])) + I1 + I2
+    C_spec = np.array([[-h * qd[1], -h * qd.sum()], [h * qd[0], 0.0]])
+    panda = kd.models.load("panda")
+    qp = np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8])
+    tau = kd.rnea(panda, qp, np.zeros(7), np.zeros(7))
+    qdd = kd.forward_dynamics(panda, qp, np.full(7, 0.3), np.zeros(7))
+    back = kd.rnea(panda, qp, np.full(7, 0.3), qdd)
+    Mdot_minus_2C_skew = _skew_check(arm, q, qd)
+    return "\n".join([
+        _head("Dynamics: M(q) qdd + C(q, qd) qd + g(q) = tau"),
+        f"planar2r at q = {q}, qd = {qd}:",
+        f"  M = {M.tolist()}",
+        f"      SPEC M11 = {M11:.12f}",
+        f"  C (Christoffel) = {C.tolist()}",
+        f"      SPEC C      = {C_spec.tolist()}",
+        f"  g = {g}   (SPEC g1 = {(m1 * lc1 + m2 * l1) * g0 * np.cos(q[0]) + m2 * lc2 * g0 * np.cos(q.sum()):.10f})",
+        f"  max |(Mdot - 2C) + (Mdot - 2C)^T| = {Mdot_minus_2C_skew:.2e}  (skew-symmetric)",
+        f"panda holding q = {qp}: gravity torques tau = {tau} N m",
+        f"  falling freely from qd = 0.3 rad/s: qdd = forward_dynamics(...) = {qdd}",
+        f"  rnea(q, qd, qdd) gives back tau = 0 to {np.max(np.abs(back)):.1e} N m",
+    ])
+
+
+def _skew_check(arm, q, qd, h=1e-6) -> float:
+    Mdot = (kd.mass_matrix(arm, q + h * qd) - kd.mass_matrix(arm, q - h * qd)) / (2 * h)
+    N = Mdot - 2 * kd.coriolis_matrix(arm, q, qd)
+    return float(np.max(np.abs(N + N.T)))
+
+
+def inverse_kinematics() -> str:
+    arm = kd.models.planar2r(l1=1.0, l2=0.8)
+    sols = kd.ik_analytic(arm, np.array([1.2, 0.9]))
+    puma = kd.models.load("puma560")
+    q_true = np.array([0.3, -0.6, 0.4, 0.5, -0.7, 0.2])
+    X = kd.fk(puma, q_true)
+    all8 = kd.ik_analytic(puma, X)
+    err = max(np.max(np.abs(kd.fk(puma, s) - X)) for s in all8)
+    panda = kd.models.load("panda")
+    Xp = kd.fk(panda, np.array([0.3, -0.4, 0.2, -2.1, 0.1, 1.9, 0.5]))
+    t0 = time.perf_counter()
+    res = kd.ik(panda, Xp, seed=1)
+    dt = time.perf_counter() - t0
+    try:
+        kd.ik_analytic(arm, np.array([2.5, 0.0]))
+        far = "no error?"
+    except kd.UnreachableError as e:
+        far = f"UnreachableError: {e}"
+    lines = [_head("Inverse kinematics"),
+             "planar2r, target (1.2, 0.9): both branches (elbow down, elbow up):"]
+    lines += [f"  q = {s}  -> fk {kd.fk(arm, s)[:2, 3]}" for s in sols]
+    lines += [f"  target (2.5, 0): {far}",
+              f"puma560: {len(all8)} closed-form solutions of one pose, all reproduce it to "
+              f"{err:.1e}:"]
+    lines += [f"  {s}" for s in all8]
+    lines += [f"panda (7 DoF, no closed form), numerical: success={res.success}, "
+              f"residual {float(res.residual):.1e}, {res.iterations} iterations, "
+              f"{dt * 1e3:.1f} ms ({res.message})"]
+    return "\n".join(lines)
+
+
+def symbolic() -> str:
+    from kinedyn import symbolic as sym
+    import sympy as sp
+
+    dyn = sym.derive(kd.models.planar2r(symbolic=True))
+    lines = [_head("Symbolic Euler-Lagrange (kd.symbolic.derive)"),
+             "planar2r with symbols l1, l2, lc1, lc2, m1, m2, I1, I2, g0:"]
+    for name, mat in (("M", dyn.M), ("C", dyn.C), ("g", dyn.g)):
+        for i in range(mat.shape[0]):
+            for j in range(mat.shape[1]):
+                lines.append(f"  {name}[{i + 1}{j + 1 if mat.shape[1] > 1 else ''}] = "
+                             f"{sp.sstr(mat[i, j])}")
+    lines.append("  (kinedyn derive planar2r --latex prints it as LaTeX)")
+    return "\n".join(lines)
+
+
+SECTIONS: tuple[Callable[[], str], ...] = (models, kinematics, dynamics, inverse_kinematics,
+                                           symbolic)
+
+
+def sections() -> Iterator[str]:
+    """The tour's text blocks, in order. The first call of each algorithm compiles it (then
+    cached on disk), so a first tour takes longer than the next ones."""
+    t0 = time.perf_counter()
+    with np.printoptions(precision=4, suppress=True):
+        for section in SECTIONS:
+            yield section()
+    yield f"(tour done in {time.perf_counter() - t0:.1f} s)"
