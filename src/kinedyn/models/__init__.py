@@ -7,13 +7,26 @@ from __future__ import annotations
 from typing import Callable
 
 from kinedyn.errors import ModelError
+from kinedyn.models.iiwa import iiwa
+from kinedyn.models.panda import panda
 from kinedyn.models.planar import planar2r, planar3r
+from kinedyn.models.puma560 import PUMA560_MOTORS, puma560
+from kinedyn.models.scara import scara
+from kinedyn.models.stanford import stanford
+from kinedyn.models.ur5 import ur5
 
-__all__ = ["load", "names", "describe", "planar2r", "planar3r"]
+__all__ = ["load", "names", "describe", "planar2r", "planar3r", "scara", "stanford", "puma560",
+           "ur5", "panda", "iiwa", "PUMA560_MOTORS"]
 
 _REGISTRY: dict[str, Callable] = {
     "planar2r": planar2r,
     "planar3r": planar3r,
+    "scara": scara,
+    "stanford": stanford,
+    "puma560": puma560,
+    "ur5": ur5,
+    "panda": panda,
+    "iiwa": iiwa,
 }
 
 
