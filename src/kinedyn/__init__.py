@@ -6,14 +6,21 @@
 2
 """
 from kinedyn import models
+from kinedyn import symbolic  # lazy: sympy and symengine load on first use
 from kinedyn.errors import JointLimitError, KinedynError, ModelError, ShapeError, UnreachableError
 from kinedyn.kinematics import fk, jacobian, jacobian_dot_qd, link_poses
+from kinedyn.kinematics import IKResult, ik, ik_analytic
+from kinedyn.dynamics import (coriolis_matrix, forward_dynamics, gravity_vector, kinetic_energy,
+                              mass_matrix, potential_energy, rnea)
 from kinedyn.model import DHRow, Joint, Link, Robot
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Robot", "Joint", "Link", "DHRow", "models",
+    "Robot", "Joint", "Link", "DHRow", "models", "symbolic",
     "KinedynError", "ShapeError", "ModelError", "UnreachableError", "JointLimitError",
     "fk", "link_poses", "jacobian", "jacobian_dot_qd",
+    "ik", "ik_analytic", "IKResult",
+    "rnea", "mass_matrix", "coriolis_matrix", "gravity_vector", "forward_dynamics",
+    "kinetic_energy", "potential_energy",
 ]

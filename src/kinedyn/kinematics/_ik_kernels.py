@@ -1,0 +1,373 @@
+"""Compiled kernels of the numerical inverse kinematics (numba).
+
+One Levenberg-Marquardt solve per target, with random restarts, written out in scalar code:
+forward kinematics and the Jacobian in one pass (poses as 12-tuples, see
+:mod:`kinedyn.kinematics._kernels`), the error, and a Cholesky solve of the ``m x m`` system
+``(J J^T + lam I) y = e``, ``dq = J^T y`` (or of the ``n x n`` twin ``(J^T J + lam I) dq =
+J^T e`` when the chain has fewer joints than the task has rows: the same step, smaller).
+
+Targets are packed as 12 floats (rotation row-major, then position), and ``mode`` selects the
+task: ``POSE`` (6 rows ``[p_t - p; log(R_t R^T)]`` in base axes), ``POSITION`` (3 rows) or
+``PLANAR`` (2 rows: base x and y). The scratch arrays are allocated once per target, never
+inside the iteration loop.
+"""
+from __future__ import annotations
+
+from math import atan2, pi, sqrt, isfinite
+
+import numpy as np
+from numba import njit, prange
+
+from kinedyn.compiled import C_KIND, G_TOOL_P, G_TOOL_R
+from kinedyn.kinematics._kernels import IDENTITY, axes_world, compose, joint_transform, row_pose
+
+POSE = 0
+POSITION = 1
+PLANAR = 2
+
+# Indices into the ``P`` parameter vector (floats, so that one array carries them all).
+P_TOL = 0        # convergence tolerance on position [m] and angle [rad]
+P_MAX_ITER = 1   # iterations per attempt
+P_RESTARTS = 2   # random restarts after the first attempt
+P_SEED = 3       # base seed of the restarts
+P_LIMITS = 4     # 1.0: project every iterate onto the joint limits
+P_LAM0 = 5       # initial damping
+P_LAM_UP = 6     # damping factor after a rejected step
+P_LAM_DOWN = 7   # damping factor after an accepted step
+P_MAX_STEP = 8   # [rad or m] largest joint step, so one bad linearisation cannot fling q
+P_STALL = 9      # accepted steps in a row each gaining < 1 % before an attempt is abandoned
+NP = 10
+
+# The damping schedule, chosen by measurement on panda, ur5 and puma560 (bench_ik.py).
+DEFAULTS = {P_LAM0: 0.1, P_LAM_UP: 10.0, P_LAM_DOWN: 0.4, P_MAX_STEP: 1.0, P_STALL: 6.0}
+LAM_MIN = 1e-12
+LAM_MAX = 1e6
+
+
+@njit(cache=True)
+def fk_jacobian(J, G, q, Jw):
+    """End-effector pose (12-tuple) and world Jacobian ``Jw`` (6, n), rows [v; w]."""
+    n = J.shape[0]
+    X = IDENTITY
+    for i in range(n):
+        X = compose(X, joint_transform(J, i, q[i]))
+        z0, z1, z2, o0, o1, o2 = axes_world(J, i, X)
+        Jw[0, i], Jw[1, i], Jw[2, i] = o0, o1, o2
+        Jw[3, i], Jw[4, i], Jw[5, i] = z0, z1, z2
+    X = compose(X, row_pose(G, G_TOOL_R, G_TOOL_P))
+    pe0, pe1, pe2 = X[9], X[10], X[11]
+    for i in range(n):
+        z0, z1, z2 = Jw[3, i], Jw[4, i], Jw[5, i]
+        if J[i, C_KIND] == 0.0:
+            d0, d1, d2 = pe0 - Jw[0, i], pe1 - Jw[1, i], pe2 - Jw[2, i]
+            Jw[0, i] = z1 * d2 - z2 * d1
+            Jw[1, i] = z2 * d0 - z0 * d2
+            Jw[2, i] = z0 * d1 - z1 * d0
+        else:
+            Jw[0, i], Jw[1, i], Jw[2, i] = z0, z1, z2
+            Jw[3, i], Jw[4, i], Jw[5, i] = 0.0, 0.0, 0.0
+    return X
+
+
+@njit(cache=True)
+def rotation_error(T, X):
+    """``log(R_t R^T)`` (3 floats) and its angle [rad], robust at 0 and at a half turn."""
+    # R_err = R_t R^T, entries written out.
+    m00 = T[0] * X[0] + T[1] * X[1] + T[2] * X[2]
+    m01 = T[0] * X[3] + T[1] * X[4] + T[2] * X[5]
+    m02 = T[0] * X[6] + T[1] * X[7] + T[2] * X[8]
+    m10 = T[3] * X[0] + T[4] * X[1] + T[5] * X[2]
+    m11 = T[3] * X[3] + T[4] * X[4] + T[5] * X[5]
+    m12 = T[3] * X[6] + T[4] * X[7] + T[5] * X[8]
+    m20 = T[6] * X[0] + T[7] * X[1] + T[8] * X[2]
+    m21 = T[6] * X[3] + T[7] * X[4] + T[8] * X[5]
+    m22 = T[6] * X[6] + T[7] * X[7] + T[8] * X[8]
+    v0, v1, v2 = 0.5 * (m21 - m12), 0.5 * (m02 - m20), 0.5 * (m10 - m01)
+    s = sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    c = 0.5 * (m00 + m11 + m22 - 1.0)
+    th = atan2(s, c)
+    if c > -0.99:
+        k = 1.0 + th * th / 6.0 if s < 1e-8 else th / s
+        return v0 * k, v1 * k, v2 * k, th
+    # Near a half turn sin(th) ~ 0 carries no axis: read it off the symmetric part.
+    b0, b1, b2 = m00 - c, m11 - c, m22 - c
+    if b0 >= b1 and b0 >= b2:
+        a0, a1, a2 = b0, 0.5 * (m01 + m10), 0.5 * (m02 + m20)
+    elif b1 >= b2:
+        a0, a1, a2 = 0.5 * (m01 + m10), b1, 0.5 * (m12 + m21)
+    else:
+        a0, a1, a2 = 0.5 * (m02 + m20), 0.5 * (m12 + m21), b2
+    na = sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    if na == 0.0:
+        return 0.0, 0.0, 0.0, th
+    if a0 * v0 + a1 * v1 + a2 * v2 < 0.0:
+        na = -na
+    k = th / na
+    return a0 * k, a1 * k, a2 * k, th
+
+
+@njit(cache=True)
+def task_error(T, mode, X, e):
+    """Fill ``e`` with the task error; return (position error [m], angle [rad])."""
+    e0, e1, e2 = T[9] - X[9], T[10] - X[10], T[11] - X[11]
+    if mode == PLANAR:
+        e[0], e[1] = e0, e1
+        return sqrt(e0 * e0 + e1 * e1), 0.0
+    e[0], e[1], e[2] = e0, e1, e2
+    perr = sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    if mode == POSITION:
+        return perr, 0.0
+    w0, w1, w2, th = rotation_error(T, X)
+    e[3], e[4], e[5] = w0, w1, w2
+    return perr, th
+
+
+@njit(cache=True)
+def evaluate(J, G, T, mode, q, Jw, e):
+    """Pose error at ``q`` and the Jacobian: (position error, angle, 1/2 |e|^2)."""
+    X = fk_jacobian(J, G, q, Jw)
+    perr, aerr = task_error(T, mode, X, e)
+    m = 6 if mode == POSE else (3 if mode == POSITION else 2)
+    E = 0.0
+    for r in range(m):
+        E += e[r] * e[r]
+    return perr, aerr, 0.5 * E
+
+
+@njit(cache=True)
+def cholesky_solve(A, b, k):
+    """Solve ``A x = b`` in place (``b`` becomes ``x``) for s.p.d. ``A[:k, :k]``; False if not."""
+    for j in range(k):
+        d = A[j, j]
+        for p in range(j):
+            d -= A[j, p] * A[j, p]
+        if not d > 0.0:
+            return False
+        d = sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, k):
+            s = A[i, j]
+            for p in range(j):
+                s -= A[i, p] * A[j, p]
+            A[i, j] = s / d
+    for i in range(k):  # L z = b
+        s = b[i]
+        for p in range(i):
+            s -= A[i, p] * b[p]
+        b[i] = s / A[i, i]
+    for i in range(k - 1, -1, -1):  # L^T x = z
+        s = b[i]
+        for p in range(i + 1, k):
+            s -= A[p, i] * b[p]
+        b[i] = s / A[i, i]
+    return True
+
+
+@njit(cache=True)
+def lm_step(Jw, e, m, n, lam, free, A, y, dq):
+    """The damped least-squares step ``dq = J^T (J J^T + lam I)^-1 e`` into ``dq``, using only
+    the columns of the joints with ``free[i] == 1.0`` (the others get ``dq[i] = 0``)."""
+    if m <= n:
+        for i in range(m):
+            for j in range(i + 1):
+                s = 0.0
+                for p in range(n):
+                    s += Jw[i, p] * Jw[j, p] * free[p]
+                A[i, j] = s
+            A[i, i] += lam
+            y[i] = e[i]
+        if not cholesky_solve(A, y, m):
+            return False
+        for p in range(n):
+            s = 0.0
+            for i in range(m):
+                s += Jw[i, p] * y[i]
+            dq[p] = s * free[p]
+    else:
+        for i in range(n):
+            for j in range(i + 1):
+                s = 0.0
+                for r in range(m):
+                    s += Jw[r, i] * Jw[r, j]
+                A[i, j] = s * free[i] * free[j]
+            A[i, i] += lam
+            s = 0.0
+            for r in range(m):
+                s += Jw[r, i] * e[r]
+            dq[i] = s * free[i]
+        if not cholesky_solve(A, dq, n):
+            return False
+    return True
+
+
+@njit(cache=True)
+def bounded_step(Jw, e, m, n, lam, q, lo, hi, limits, free, A, y, dq):
+    """``lm_step`` with the joints that sit on a limit and would be pushed past it held
+    fixed (an active set), so that the step slides along the limit instead of being
+    clipped into a non-descent direction."""
+    for i in range(n):
+        free[i] = 1.0
+    for _ in range(n):
+        if not lm_step(Jw, e, m, n, lam, free, A, y, dq):
+            return False
+        if not limits:
+            return True
+        changed = False
+        for i in range(n):
+            if free[i] != 0.0 and ((q[i] <= lo[i] and dq[i] < 0.0)
+                                   or (q[i] >= hi[i] and dq[i] > 0.0)):
+                free[i] = 0.0
+                changed = True
+        if not changed:
+            return True
+    return True
+
+
+@njit(cache=True)
+def wrap_pi(x):
+    """``x`` [rad] wrapped into ``[-pi, pi)``."""
+    return x - 2.0 * pi * np.floor((x + pi) / (2.0 * pi))
+
+
+@njit(cache=True)
+def project(J, q, lo, hi, limits):
+    """Clamp ``q`` into the limits; wrap revolute joints without limits into [-pi, pi)."""
+    for i in range(q.shape[0]):
+        if J[i, C_KIND] == 0.0 and lo[i] == -np.inf and hi[i] == np.inf:
+            q[i] = wrap_pi(q[i])
+        elif limits:
+            if q[i] < lo[i]:
+                q[i] = lo[i]
+            elif q[i] > hi[i]:
+                q[i] = hi[i]
+
+
+@njit(cache=True)
+def random_config(J, lo, hi, q):
+    """A uniform sample within the limits (``[-pi, pi]`` or ``[-1, 1]`` m where infinite)."""
+    for i in range(q.shape[0]):
+        span = pi if J[i, C_KIND] == 0.0 else 1.0
+        a = lo[i] if lo[i] > -np.inf else (hi[i] - 2.0 * span if hi[i] < np.inf else -span)
+        b = hi[i] if hi[i] < np.inf else (lo[i] + 2.0 * span if lo[i] > -np.inf else span)
+        q[i] = a + (b - a) * np.random.random()
+
+
+@njit(cache=True)
+def solve_one(J, G, T, mode, q0, lo, hi, P, k, q_out):
+    """Solve one target; ``q_out`` (n,) gets the answer (the best iterate if none converged).
+
+    Returns (success, iterations, attempts, position error, angle error).
+    """
+    n = J.shape[0]
+    m = 6 if mode == POSE else (3 if mode == POSITION else 2)
+    tol = P[P_TOL]
+    max_iter = int(P[P_MAX_ITER])
+    restarts = int(P[P_RESTARTS])
+    limits = P[P_LIMITS] != 0.0
+    lam0, lam_up, lam_down = P[P_LAM0], P[P_LAM_UP], P[P_LAM_DOWN]
+    max_step, stall_iters = P[P_MAX_STEP], int(P[P_STALL])
+    Jw, Jn = np.empty((6, n)), np.empty((6, n))
+    e, en = np.empty(6), np.empty(6)
+    A = np.empty((max(m, n), max(m, n)))
+    y = np.empty(max(m, n))
+    dq = np.empty(n)
+    free = np.empty(n)
+    q, qn = np.empty(n), np.empty(n)
+    best_E = np.inf
+    best_p = best_a = np.inf
+    total = 0
+    for attempt in range(restarts + 1):
+        if attempt == 0:
+            for i in range(n):
+                q[i] = q0[i]
+        else:
+            if attempt == 1:
+                # Seeded per target, so a batch gives the answers of single calls.
+                np.random.seed((int(P[P_SEED]) * 1000003 + k * 7919) % 4294967296)
+            random_config(J, lo, hi, q)
+        project(J, q, lo, hi, limits)
+        perr, aerr, E = evaluate(J, G, T, mode, q, Jw, e)
+        lam = lam0
+        stall = 0
+        it = 0
+        while True:
+            if E < best_E:
+                best_E, best_p, best_a = E, perr, aerr
+                for i in range(n):
+                    q_out[i] = q[i]
+            if perr <= tol and aerr <= tol:
+                return True, total + it, attempt + 1, perr, aerr
+            if it >= max_iter or stall >= stall_iters or lam > LAM_MAX:
+                break
+            it += 1
+            if not bounded_step(Jw, e, m, n, lam, q, lo, hi, limits, free, A, y, dq):
+                lam *= lam_up
+                continue
+            big = 0.0
+            for i in range(n):
+                big = max(big, abs(dq[i]))
+            scale = max_step / big if big > max_step else 1.0
+            for i in range(n):
+                qn[i] = q[i] + scale * dq[i]
+            project(J, qn, lo, hi, limits)
+            pn, an, En = evaluate(J, G, T, mode, qn, Jn, en)
+            if En < E:
+                stall = stall + 1 if En > 0.99 * E else 0
+                q, qn = qn, q
+                Jw, Jn = Jn, Jw
+                e, en = en, e
+                perr, aerr, E = pn, an, En
+                lam = max(lam * lam_down, LAM_MIN)
+            else:
+                lam *= lam_up
+        total += it
+    return False, total, restarts + 1, best_p, best_a
+
+
+@njit(cache=True, parallel=True)
+def solve_many(J, G, T, mode, q0, lo, hi, P, q_out, ok, iters, attempts, perr, aerr):
+    """``solve_one`` for each row of ``T`` (B, 12) and ``q0`` (B, n), in parallel."""
+    for k in prange(T.shape[0]):
+        s, it, at, pe, ae = solve_one(J, G, T[k], mode, q0[k], lo, hi, P, k, q_out[k])
+        ok[k], iters[k], attempts[k], perr[k], aerr[k] = s, it, at, pe, ae
+
+
+
+@njit(cache=True)
+def check_targets(T, mode, tol):
+    """Index of the first target that is not finite or (pose mode) not rigid, else -1.
+
+    Rigid: ``R^T R = I`` and ``det R = 1`` within ``tol``.
+    """
+    for k in range(T.shape[0]):
+        for j in range(12):
+            if not isfinite(T[k, j]):
+                return k
+        if mode != POSE:
+            continue
+        r = T[k]
+        for a in range(3):
+            for b in range(a, 3):
+                s = r[a] * r[b] + r[3 + a] * r[3 + b] + r[6 + a] * r[6 + b]
+                if abs(s - (1.0 if a == b else 0.0)) > tol:
+                    return k
+        det = (r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6])
+               + r[2] * (r[3] * r[7] - r[4] * r[6]))
+        if abs(det - 1.0) > tol:
+            return k
+    return -1
+
+
+@njit(cache=True)
+def pack_poses(X, T):
+    """Rows ``T`` (B, 12) of the poses ``X`` (B, 4, 4); the index of the first one whose last
+    row is not ``[0, 0, 0, 1]`` (or that is not finite), else -1."""
+    for k in range(X.shape[0]):
+        for a in range(3):
+            for b in range(3):
+                T[k, 3 * a + b] = X[k, a, b]
+            T[k, 9 + a] = X[k, a, 3]
+        if not (X[k, 3, 0] == 0.0 and X[k, 3, 1] == 0.0 and X[k, 3, 2] == 0.0
+                and X[k, 3, 3] == 1.0):
+            return k
+    return -1

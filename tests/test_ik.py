@@ -1,0 +1,228 @@
+"""Numerical inverse kinematics: success checked independently, honest failure, limits,
+restarts, determinism, batching, targets of every form and every error path."""
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import kinedyn as kd
+from kinedyn import spatial as S
+from random_robots import random_robot
+
+
+def errors(robot, q, target):
+    """(position error [m], angle [rad]) of ``q`` against a pose, recomputed here."""
+    e = S.pose_error(kd.fk(robot, q), target)
+    return np.linalg.norm(e[..., :3], axis=-1), np.linalg.norm(e[..., 3:], axis=-1)
+
+
+def within(robot, q):
+    return np.all((q >= robot.lower) & (q <= robot.upper), axis=-1)
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "puma560"])
+def test_protocol_success_rate(name):
+    """The benchmark's protocol on 50 targets: q uniform in the limits, target fk(q), a
+    random start; success at 1e-6 counted by the test itself."""
+    robot = kd.models.load(name)
+    rng = np.random.default_rng(11)
+    q = rng.uniform(robot.lower, robot.upper, (50, robot.n))
+    q0 = rng.uniform(robot.lower, robot.upper, (50, robot.n))
+    T = kd.fk(robot, q)
+    res = kd.ik(robot, T, q0, tol=1e-6, seed=1)
+    pe, ae = errors(robot, res.q, T)
+    really = (pe <= 1e-6) & (ae <= 1e-6) & within(robot, res.q)
+    assert np.all(really[res.success])       # never a success it did not reach
+    assert np.sum(res.success) >= 49
+    assert res.q.shape == (50, robot.n) and res.success.dtype == bool
+    np.testing.assert_allclose(res.position_error, pe, atol=1e-12)
+
+
+def test_default_tolerance_and_fields():
+    robot = kd.models.load("ur5")
+    q = np.array([0.3, -1.2, 1.4, -0.5, 1.1, 0.2])
+    res = kd.ik(robot, kd.fk(robot, q))
+    assert isinstance(res, kd.IKResult) and res.success and bool(res)
+    pe, ae = errors(robot, res.q, kd.fk(robot, q))
+    assert pe <= 1e-9 and ae <= 1e-9
+    assert res.residual == pytest.approx(np.hypot(res.position_error, res.rotation_error))
+    assert isinstance(res.iterations, int) and res.attempts >= 1
+    assert "converged" in res.message
+
+
+def test_planar2r_targets_in_the_plane():
+    arm = kd.models.planar2r()
+    res = kd.ik(arm, [1.0, 1.0])
+    assert res.success
+    np.testing.assert_allclose(kd.fk(arm, res.q)[:2, 3], [1.0, 1.0], atol=1e-9)
+    # Both branches, from starts on either side.
+    up = kd.ik(arm, [1.0, 1.0], q0=[0.0, 1.0]).q
+    down = kd.ik(arm, [1.0, 1.0], q0=[1.5, -1.5]).q
+    sols = kd.ik_analytic(arm, [1.0, 1.0])
+    np.testing.assert_allclose(up, sols[0], atol=1e-8)
+    np.testing.assert_allclose(down, sols[1], atol=1e-8)
+    # A position (3,) and a pose work too; the pose fixes the branch by its orientation.
+    assert kd.ik(arm, [1.0, 1.0, 0.0]).success
+    X = kd.fk(arm, [0.3, 0.9])
+    r = kd.ik(arm, X)
+    assert r.success
+    np.testing.assert_allclose(kd.fk(arm, r.q), X, atol=1e-8)
+
+
+def test_unreachable_is_a_failure_with_a_message():
+    arm = kd.models.planar2r(l1=1.0, l2=0.5)
+    for target in ([2.0, 0.0], [0.1, 0.1]):  # beyond reach; inside the hole
+        res = kd.ik(arm, target, restarts=5)
+        assert not res.success
+        assert "no solution" in res.message
+        assert ("unreachable" in res.message) or ("singular" in res.message)
+    far = kd.ik(arm, [2.0, 0.0], restarts=5)
+    assert "singular" in far.message  # the stretched arm is the closest it gets
+    # The best configuration found is returned: stretched towards the target.
+    np.testing.assert_allclose(kd.fk(arm, far.q)[:2, 3], [1.5, 0.0], atol=1e-4)
+    robot = kd.models.load("panda")
+    res = kd.ik(robot, S.make_pose(np.eye(3), [2.0, 0.0, 0.5]), restarts=3)
+    assert not res.success and res.position_error > 0.5
+
+
+def test_ur5_unreachable_core_never_succeeds():
+    """UR5's shoulder and wrist offsets leave a cylinder about axis 1 where the point of
+    axes 5 and 6 cannot go; the analytic solver refuses it and so must the numerical one."""
+    robot = kd.models.load("ur5")
+    # A pose whose axis 6 point sits on axis 1 (wrist pointing down, tool offset 0).
+    R = S.rot_x(np.pi)
+    d6 = robot.joints[5].dh[2]
+    X = S.make_pose(R, [0.0, 0.0, 0.4] + R @ [0.0, 0.0, d6])
+    with pytest.raises(kd.UnreachableError):
+        kd.ik_analytic(robot, X)
+    res = kd.ik(robot, X, restarts=20, tol=1e-6)
+    assert not res.success
+
+
+def test_position_only():
+    robot = kd.models.load("panda")
+    rng = np.random.default_rng(2)
+    q = rng.uniform(robot.lower, robot.upper)
+    X = kd.fk(robot, q)
+    a = kd.ik(robot, X[:3, 3])
+    b = kd.ik(robot, X, position_only=True)
+    for r in (a, b):
+        assert r.success and r.rotation_error == 0.0
+        np.testing.assert_allclose(kd.fk(robot, r.q)[:3, 3], X[:3, 3], atol=1e-9)
+        assert within(robot, r.q)
+
+
+def test_limits_respected_and_not():
+    arm = kd.models.planar2r().replace(joints=tuple(
+        j.__class__(j.name, j.kind, j.origin, j.axis, j.point, lower=-0.3, upper=0.6)
+        for j in kd.models.planar2r().joints))
+    target = kd.fk(arm, [-0.2, 0.5])[:2, 3]
+    res = kd.ik(arm, target, q0=[0.6, -0.3])
+    assert res.success and within(arm, res.q)
+    np.testing.assert_allclose(res.q, [-0.2, 0.5], atol=1e-8)  # the only branch inside
+    # A target reachable only outside the limits: never a success while respecting them.
+    res = kd.ik(arm, [0.0, 1.2])
+    assert not res.success and within(arm, res.q)
+    free = kd.ik(arm, [0.0, 1.2], respect_limits=False)
+    assert free.success and not within(arm, free.q)
+
+
+def test_continuous_joints_are_wrapped():
+    robot = random_robot(np.random.default_rng(5), 4, prismatic=False)
+    robot = robot.replace(joints=tuple(
+        j.__class__(j.name, j.kind, j.origin, j.axis, j.point) for j in robot.joints))
+    assert np.all(np.isinf(robot.lower))
+    q = np.array([2.5, -2.0, 3.0, 1.0])
+    res = kd.ik(robot, kd.fk(robot, q), q0=q + 0.05 + 6 * np.pi)
+    assert res.success and np.all(np.abs(res.q) <= np.pi)
+
+
+def test_batches_and_determinism():
+    robot = kd.models.load("puma560")
+    rng = np.random.default_rng(4)
+    q = rng.uniform(robot.lower, robot.upper, (6, robot.n))
+    T = kd.fk(robot, q)
+    r1 = kd.ik(robot, T, seed=7)
+    r2 = kd.ik(robot, T, seed=7)
+    np.testing.assert_array_equal(r1.q, r2.q)
+    np.testing.assert_array_equal(r1.iterations, r2.iterations)
+    r3 = kd.ik(robot, T.reshape(2, 3, 4, 4), seed=7)
+    assert r3.q.shape == (2, 3, 6) and r3.success.shape == (2, 3)
+    assert r3.message.shape == (2, 3) and isinstance(r3.message[0, 0], str)
+    np.testing.assert_array_equal(r3.q.reshape(6, 6), r1.q)
+    # Target 0 of a batch is the single call.
+    single = kd.ik(robot, T[0], seed=7)
+    np.testing.assert_array_equal(single.q, r1.q[0])
+    # q0 per target, broadcast, or one for all.
+    r4 = kd.ik(robot, T, q0=q)
+    assert np.all(r4.success) and np.all(r4.iterations <= 2)
+    r5 = kd.ik(robot, T.reshape(2, 3, 4, 4), q0=q[0])
+    assert r5.q.shape == (2, 3, 6)
+
+
+def test_seed_changes_restarts_only():
+    robot = kd.models.load("panda")
+    X = S.make_pose(np.eye(3), [2.0, 0.0, 0.5])  # unreachable: every restart is used
+    a = kd.ik(robot, X, restarts=3, seed=1)
+    b = kd.ik(robot, X, restarts=3, seed=2)
+    assert a.attempts == b.attempts == 4
+    assert not np.array_equal(a.q, b.q)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2 ** 31), n=st.integers(2, 7))
+def test_random_chains_never_report_false_success(seed, n):
+    rng = np.random.default_rng(seed)
+    robot = random_robot(rng, n)
+    q = rng.uniform(robot.lower, robot.upper, (4, n))
+    T = kd.fk(robot, q)
+    res = kd.ik(robot, T, restarts=10, seed=seed)
+    pe, ae = errors(robot, res.q, T)
+    assert np.all(pe[res.success] <= 1e-9) and np.all(ae[res.success] <= 1e-9)
+    if n >= 6:
+        assert np.mean(res.success) >= 0.5
+    # Positions far beyond any reach: never a success.
+    reach = sum(np.linalg.norm(j.origin[:3, 3]) + 2 * np.linalg.norm(j.point)
+                for j in robot.joints) + np.linalg.norm(robot.tool[:3, 3]) + 2.0 * n
+    far = kd.ik(robot, np.array([reach, 0.0, 0.0]), restarts=2)
+    assert not far.success
+
+
+# -- error paths ---------------------------------------------------------------------------
+
+def test_bad_arguments():
+    robot = kd.models.load("puma560")
+    X = kd.fk(robot, np.zeros(6))
+    with pytest.raises(kd.ShapeError, match="target"):
+        kd.ik(robot, np.zeros(5))
+    with pytest.raises(kd.ShapeError, match="target"):
+        kd.ik(robot, np.zeros((4, 5)))
+    with pytest.raises(kd.ShapeError, match="planar"):
+        kd.ik(robot, [0.3, 0.2])  # a 2-D target needs a planar arm
+    bad = X.copy()
+    bad[1, 3] = np.nan
+    with pytest.raises(kd.ShapeError, match="non-finite"):
+        kd.ik(robot, bad)
+    with pytest.raises(kd.ShapeError, match="non-finite"):
+        kd.ik(robot, [0.3, np.inf, 0.2])
+    skew = X.copy()
+    skew[:3, :3] = [[1, 0.2, 0], [0, 1, 0], [0, 0, 1]]
+    with pytest.raises(kd.ShapeError, match="rigid"):
+        kd.ik(robot, skew)
+    mirror = X.copy()
+    mirror[:3, 0] *= -1
+    with pytest.raises(kd.ShapeError, match="rigid"):
+        kd.ik(robot, mirror)
+    bottom = X.copy()
+    bottom[3, 2] = 1.0
+    with pytest.raises(kd.ShapeError, match="rigid"):
+        kd.ik(robot, bottom)
+    with pytest.raises(kd.ShapeError, match="q0"):
+        kd.ik(robot, X, q0=np.zeros(5))
+    with pytest.raises(kd.ShapeError, match="q0"):
+        kd.ik(robot, np.stack([X, X]), q0=np.zeros((3, 6)))
+    with pytest.raises(kd.ShapeError, match="q0"):
+        kd.ik(robot, X, q0=[np.nan] * 6)
+    with pytest.raises(kd.ShapeError, match="tol"):
+        kd.ik(robot, X, tol=0.0)
+    with pytest.raises(kd.ShapeError):
+        kd.ik(robot, "not a pose")
