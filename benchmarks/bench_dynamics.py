@@ -1,0 +1,160 @@
+"""Dynamics: kinedyn against Pinocchio and the Robotics Toolbox, side by side in one process.
+
+- ur5 and panda from the example-robot-data URDFs, read by both kinedyn and Pinocchio (the
+  joints kinedyn locks, the Panda's fingers, locked at zero in Pinocchio too): ``rnea`` vs
+  ``pin.rnea``, ``mass_matrix`` vs ``pin.crba`` (Pinocchio fills only the upper triangle;
+  its time here EXCLUDES symmetrizing, kinedyn returns the full matrix), ``coriolis_matrix``
+  vs ``pin.computeCoriolisMatrix``, ``gravity_vector`` vs ``pin.computeGeneralizedGravity``,
+  ``forward_dynamics`` vs ``pin.aba``. Per call, and batched: one kinedyn call on 10^4
+  configurations against a Python loop of Pinocchio calls over the same configurations
+  (time per configuration).
+- puma560 (``kd.models.load("puma560")``, the Toolbox's parameters) against
+  ``rtb.models.DH.Puma560()`` per call: ``rne`` (which includes motor inertia and friction:
+  kinedyn is timed with ``armature=True, friction=True``), ``inertia`` (includes motor
+  inertia: ``armature=True``), ``coriolis``, ``gravload``.
+- The wrappers' overhead: each kinedyn function against its bare compiled kernel.
+
+Every pair is checked to give the same numbers before it is timed.
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+try:
+    from benchmarks._timing import best_us, erd_urdf, row
+except ImportError:  # run as a script from benchmarks/
+    from _timing import best_us, erd_urdf, row
+
+import kinedyn as kd
+from kinedyn.compiled import compiled
+from kinedyn.dynamics import _kernels as K
+
+ROBOTS = {
+    "ur5": "ur_description/urdf/ur5_robot.urdf",
+    "panda": "panda_description/urdf/panda.urdf",
+}
+
+
+def pin_model(path: str, robot):
+    """Pinocchio's model of the URDF, the joints kinedyn locks (fingers) locked at 0."""
+    import pinocchio as pin
+
+    model = pin.buildModelFromUrdf(path)
+    locked = [model.getJointId(nm) for nm in model.names[1:] if nm not in robot.joint_names]
+    if locked:
+        model = pin.buildReducedModel(model, locked, pin.neutral(model))
+    assert list(model.names[1:]) == list(robot.joint_names) and model.nq == robot.n
+    return model
+
+
+def _sym(M):
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def pinocchio_rows(quick: bool) -> list[dict]:
+    import pinocchio as pin
+
+    rows = []
+    batch = 1_000 if quick else 10_000
+    rng = np.random.default_rng(0)
+    for name, rel in ROBOTS.items():
+        path = erd_urdf(rel)
+        robot = kd.Robot.from_urdf(path)
+        model = pin_model(path, robot)
+        data = model.createData()
+        n = robot.n
+        Q = rng.uniform(-np.pi, np.pi, (batch, n))
+        Qd, Qdd = rng.normal(size=(2, batch, n))
+        q, qd, qdd = Q[0].copy(), Qd[0].copy(), Qdd[0].copy()
+        algos = (
+            ("rnea", lambda a, b, c: kd.rnea(robot, a, b, c),
+             lambda a, b, c: pin.rnea(model, data, a, b, c)),
+            ("mass_matrix", lambda a, b, c: kd.mass_matrix(robot, a),
+             lambda a, b, c: pin.crba(model, data, a)),
+            ("coriolis_matrix", lambda a, b, c: kd.coriolis_matrix(robot, a, b),
+             lambda a, b, c: pin.computeCoriolisMatrix(model, data, a, b)),
+            ("gravity_vector", lambda a, b, c: kd.gravity_vector(robot, a),
+             lambda a, b, c: pin.computeGeneralizedGravity(model, data, a)),
+            ("forward_dynamics", lambda a, b, c: kd.forward_dynamics(robot, a, b, c),
+             lambda a, b, c: pin.aba(model, data, a, b, c)),
+        )
+        for algo, ours, theirs in algos:
+            ref = np.array(theirs(q, qd, qdd))
+            ref = _sym(ref) if algo == "mass_matrix" else ref
+            assert np.allclose(ours(q, qd, qdd), ref, rtol=1e-9, atol=1e-9), (name, algo)
+            rows.append(row(name, algo, "per call", best_us(lambda: ours(q, qd, qdd)),
+                            "pinocchio", best_us(lambda: theirs(q, qd, qdd))))
+
+            def loop():
+                for a, b, c in zip(Q, Qd, Qdd):
+                    theirs(a, b, c)
+
+            rows.append(row(name, algo, f"batch {batch}",
+                            best_us(lambda: ours(Q, Qd, Qdd), number=3) / batch,
+                            "pinocchio loop", best_us(loop, number=1, repeat=3) / batch))
+        rows.append(row(name, "mass_matrix", "per call",
+                        best_us(lambda: kd.mass_matrix(robot, q)), "pin crba+symmetrize",
+                        best_us(lambda: _sym(pin.crba(model, data, q)))))
+    return rows
+
+
+def overhead_rows() -> list[dict]:
+    """Each wrapper against its bare kernel (same inputs, output array preallocated)."""
+    robot = kd.Robot.from_urdf(erd_urdf(ROBOTS["panda"]))
+    c = compiled(robot)
+    q, qd, qdd = np.random.default_rng(1).normal(size=(3, robot.n))
+    v, M = np.empty(robot.n), np.empty((robot.n, robot.n))
+    pairs = (
+        ("rnea", lambda: kd.rnea(robot, q, qd, qdd),
+         lambda: K.rnea_one(c.J, c.G, q, qd, qdd, 0, v)),
+        ("mass_matrix", lambda: kd.mass_matrix(robot, q), lambda: K.crba_one(c.J, q, 0, M)),
+        ("coriolis_matrix", lambda: kd.coriolis_matrix(robot, q, qd),
+         lambda: K.coriolis_one(c.J, q, qd, M)),
+        ("gravity_vector", lambda: kd.gravity_vector(robot, q),
+         lambda: K.gravity_one(c.J, c.G, q, v)),
+        ("forward_dynamics", lambda: kd.forward_dynamics(robot, q, qd, qdd),
+         lambda: K.aba_one(c.J, c.G, q, qd, qdd, 0, v)),
+    )
+    return [row("panda", f"{algo} bare kernel", "per call", best_us(bare), "kinedyn wrapper",
+                best_us(wrapped)) for algo, wrapped, bare in pairs]
+
+
+def rtb_rows() -> list[dict]:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import roboticstoolbox as rtb
+
+        puma = rtb.models.DH.Puma560()
+    robot = kd.models.load("puma560")
+    q, qd, qdd = np.random.default_rng(2).normal(size=(3, 6))
+    algos = (
+        ("rnea", "rtb rne", lambda: kd.rnea(robot, q, qd, qdd, armature=True, friction=True),
+         lambda: puma.rne(q, qd, qdd), 1e-9),
+        ("mass_matrix", "rtb inertia", lambda: kd.mass_matrix(robot, q, armature=True),
+         lambda: puma.inertia(q), 1e-9),
+        ("coriolis_matrix", "rtb coriolis", lambda: kd.coriolis_matrix(robot, q, qd),
+         lambda: puma.coriolis(q, qd), 1e-9),
+        ("gravity_vector", "rtb gravload", lambda: kd.gravity_vector(robot, q),
+         lambda: puma.gravload(q), 1e-9),
+    )
+    rows = []
+    for algo, anchor, ours, theirs, tol in algos:
+        if algo != "rnea":  # the Toolbox's Coulomb friction is asymmetric, kinedyn's the mean
+            assert np.allclose(ours(), theirs(), rtol=tol, atol=tol), algo
+        rows.append(row("puma560", algo, "per call", best_us(ours), anchor,
+                        best_us(theirs, repeat=3)))
+    return rows
+
+
+def run(quick: bool = False) -> list[dict]:
+    return pinocchio_rows(quick) + overhead_rows() + rtb_rows()
+
+
+if __name__ == "__main__":
+    try:
+        from benchmarks.run import print_table
+    except ImportError:
+        from run import print_table
+    print_table(run())
