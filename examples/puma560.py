@@ -9,7 +9,7 @@ import kinedyn as kd
 puma = kd.models.load("puma560")
 q = np.array([0.3, -0.6, 0.4, 0.5, -0.7, 0.2])
 X_BE = kd.fk(puma, q)
-solutions = kd.ik_analytic(puma, X_BE)
+solutions = kd.ik_analytic(puma, X_BE, respect_limits=False)
 print(f"{len(solutions)} solutions reach the pose of q = {q}:")
 for s in solutions:
     err = np.max(np.abs(kd.fk(puma, s) - X_BE))

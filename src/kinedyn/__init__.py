@@ -5,7 +5,14 @@
 >>> arm.n
 2
 """
-from kinedyn import models
+import os as _os
+
+# The batched kernels run on numba's OpenMP pool. Its default spin-wait keeps idle workers
+# busy, which stalls every batched call by milliseconds when another process holds a core;
+# a passive wait costs nothing measurable on an idle machine. A user's own setting wins.
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from kinedyn import models  # noqa: E402
 from kinedyn import symbolic  # lazy: sympy and symengine load on first use
 from kinedyn.errors import JointLimitError, KinedynError, ModelError, ShapeError, UnreachableError
 from kinedyn.kinematics import fk, jacobian, jacobian_dot_qd, link_poses

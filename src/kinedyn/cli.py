@@ -65,9 +65,10 @@ def cmd_models(args) -> None:
         print(json.dumps(rows, indent=2))
         return
     w = max(len(r["name"]) for r in rows)
-    print(f"{'name':<{w}}  dof  joints  source")
+    wj = max(6, max(len(r["joints"]) for r in rows))
+    print(f"{'name':<{w}}  dof  {'joints':<{wj}}  source")
     for r in rows:
-        print(f"{r['name']:<{w}}  {r['dof']:>3}  {r['joints']:<6}  {r['source']}")
+        print(f"{r['name']:<{w}}  {r['dof']:>3}  {r['joints']:<{wj}}  {r['source']}")
 
 
 def cmd_fk(args) -> None:

@@ -94,7 +94,7 @@ def inverse_kinematics() -> str:
     puma = kd.models.load("puma560")
     q_true = np.array([0.3, -0.6, 0.4, 0.5, -0.7, 0.2])
     X = kd.fk(puma, q_true)
-    all8 = kd.ik_analytic(puma, X)
+    all8 = kd.ik_analytic(puma, X, respect_limits=False)
     err = max(np.max(np.abs(kd.fk(puma, s) - X)) for s in all8)
     panda = kd.models.load("panda")
     Xp = kd.fk(panda, np.array([0.3, -0.4, 0.2, -2.1, 0.1, 1.9, 0.5]))
