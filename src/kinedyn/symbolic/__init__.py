@@ -1,0 +1,33 @@
+"""Symbolic Euler-Lagrange dynamics: closed-form M, C, g, as LaTeX and as fast code.
+
+>>> import kinedyn as kd
+>>> dyn = kd.symbolic.derive(kd.models.planar2r(symbolic=True))
+>>> dyn.M[1, 1]
+I2 + lc2**2*m2
+
+sympy and symengine are imported on first use, so ``import kinedyn`` stays fast.
+"""
+from __future__ import annotations
+
+__all__ = ["derive", "SymbolicDynamics", "DerivationSteps", "NumericDynamics"]
+
+_LAZY = {
+    "derive": "kinedyn.symbolic.derivation",
+    "SymbolicDynamics": "kinedyn.symbolic.derivation",
+    "DerivationSteps": "kinedyn.symbolic.derivation",
+    "NumericDynamics": "kinedyn.symbolic.numeric",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'kinedyn.symbolic' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

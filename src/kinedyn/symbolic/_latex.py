@@ -1,0 +1,69 @@
+"""LaTeX of a derivation: the lines of an ``align*`` environment (amsmath)."""
+from __future__ import annotations
+
+import sympy as sp
+
+__all__ = ["latex_lines"]
+
+# Matrices up to this size print as bmatrix; bigger ones entry by entry.
+_MATRIX_MAX_N = 3
+
+
+def _printer(dyn):
+    names = {}
+    for i, (q, qd) in enumerate(zip(dyn.q, dyn.qd)):
+        names[q] = f"q_{{{i + 1}}}"
+        names[qd] = f"\\dot{{q}}_{{{i + 1}}}"
+    for p in dyn.parameters:
+        s = str(p)
+        # l1 -> \ell_{1}, lc1 -> \ell_{c1}, g0 -> g_{0}: the course's notation.
+        head = s.rstrip("0123456789")
+        tail = s[len(head):]
+        if head == "l":
+            names[p] = f"\\ell_{{{tail}}}" if tail else "\\ell"
+        elif head == "lc":
+            names[p] = f"\\ell_{{c{tail}}}"
+    return lambda e: sp.latex(e, symbol_names=names)
+
+
+def _matrix(tex, A, name: str, sym: bool) -> list[str]:
+    n, m = A.shape
+    if n <= _MATRIX_MAX_N and m <= _MATRIX_MAX_N:
+        rows = " \\\\ ".join(" & ".join(tex(A[r, k]) for k in range(m)) for r in range(n))
+        return [f"{name} &= \\begin{{bmatrix}} {rows} \\end{{bmatrix}}"]
+    base = name.split("(")[0]
+    out = []
+    for r in range(n):
+        for k in range(m):
+            if sym and k < r:
+                continue
+            if A[r, k] == 0:
+                continue
+            idx = f"{r + 1}{k + 1}" if m > 1 else f"{r + 1}"
+            out.append(f"{base}_{{{idx}}} &= {tex(A[r, k])}")
+    return out or [f"{name} &= 0"]
+
+
+def latex_lines(dyn, steps: bool) -> list[str]:
+    """``lhs &= rhs`` lines: the steps (optional), then K, P, M, C and g."""
+    tex = _printer(dyn)
+    lines: list[str] = []
+    if steps:
+        st = dyn.steps
+        for i in range(dyn.n):
+            k = i + 1
+            lines.append(f"p_{{c{k}}} &= {tex(st.p_c[i])}")
+            lines.append(f"v_{{c{k}}} &= {tex(st.v_c[i])}")
+            lines.append(f"\\omega_{{{k}}} &= {tex(st.w[i])}")
+            lines.append(f"K_{{{k}}} &= \\tfrac{{1}}{{2}} m_{{{k}}} v_{{c{k}}}^T v_{{c{k}}}"
+                         f" + \\tfrac{{1}}{{2}} \\omega_{{{k}}}^T I_{{c{k}}} \\omega_{{{k}}}"
+                         f" = {tex(st.K_trans[i])} + {tex(st.K_rot[i])}")
+            lines.append(f"P_{{{k}}} &= {tex(st.P_link[i])}")
+    lines.append(f"K &= \\tfrac{{1}}{{2}} \\dot{{q}}^T M(q) \\dot{{q}} = {tex(dyn.K)}")
+    lines.append(f"P &= {tex(dyn.P)}")
+    if steps:
+        lines.append("L &= K - P")
+    lines += _matrix(tex, dyn.M, "M(q)", True)
+    lines += _matrix(tex, dyn.C, "C(q, \\dot{q})", False)
+    lines += _matrix(tex, dyn.g, "g(q)", False)
+    return lines

@@ -1,0 +1,352 @@
+"""``derive(robot)``: the Euler-Lagrange model in closed form, as :class:`SymbolicDynamics`.
+
+The course's derivation, step by step, for any serial chain (revolute and prismatic joints):
+
+1. link frames ``X_{B,i}(q)`` (DH rows used directly when the robot came from them, so the
+   trigonometry is that of the textbook), centres of mass ``p_ci`` in the base frame;
+2. velocities through Jacobians: ``v_ci = Jv_i(q) q̇`` with ``Jv_i = ∂p_ci/∂q``, and the
+   angular velocity ``ω_i = Jw_i(q) q̇`` in link ``i``'s axes;
+3. kinetic energy ``K_i = ½ m_i v_ciᵀ v_ci + ½ ω_iᵀ I_ci ω_i``, ``K = Σ K_i = ½ q̇ᵀ M q̇``;
+   potential energy ``P = -Σ m_i gᵀ p_ci``; Lagrangian ``L = K - P``;
+4. ``M(q)`` from K, the Christoffel matrix
+   ``C_kj = Σ_i ½ (∂M_kj/∂q_i + ∂M_ki/∂q_j - ∂M_ij/∂q_k) q̇_i`` and ``g = ∂P/∂q``.
+
+The algebra runs in :mod:`kinedyn.symbolic._engine` (symengine, polynomial normal form in
+``sin q_i, cos q_i``), then the results become sympy expressions in the joint symbols.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, Mapping
+
+import numpy as np
+import sympy as sp
+import symengine as se
+
+from kinedyn.errors import ModelError
+from kinedyn.symbolic import _engine
+from kinedyn.symbolic._convert import Converter
+from kinedyn.symbolic._simplify import BOUNDED_OPS, READABLE_OPS, SMALL_CHAIN_OPS, textbook
+
+__all__ = ["derive", "SymbolicDynamics", "DerivationSteps"]
+
+
+@dataclass(eq=False)
+class DerivationSteps:
+    """The intermediate results of a derivation, per link ``i`` (lists of length ``n``).
+
+    Attributes:
+        p_c: ``(3, 1)`` centre of mass of link i in the base frame [m].
+        Jv: ``(3, n)`` its Jacobian ``∂p_ci/∂q``; v_c: ``(3, 1)`` its velocity ``Jv q̇``.
+        Jw: ``(3, n)`` angular-velocity Jacobian in link i's axes; w: ``(3, 1)`` ``Jw q̇``.
+        K_trans, K_rot: ``½ m v_cᵀ v_c`` and ``½ ωᵀ I_c ω``; K_link: their sum.
+        P_link: potential energy of link i.
+    """
+
+    p_c: list
+    Jv: list
+    v_c: list
+    Jw: list
+    w: list
+    K_trans: list
+    K_rot: list
+    K_link: list
+    P_link: list
+
+
+@dataclass(eq=False)
+class SymbolicDynamics:
+    """The closed-form model ``M(q) q̈ + C(q, q̇) q̇ + g(q) = τ`` of a robot.
+
+    Attributes:
+        robot_name: the robot's name. n: number of joints.
+        q, qd: the joint symbols ``q1..qn`` and rate symbols ``qd1..qdn`` (plain sympy
+            symbols, so ``sympy.Symbol("q1")`` is ``q[0]``).
+        parameters: the robot's own symbols (sorted by name; empty for a numeric robot).
+        M: ``(n, n)`` sympy matrix; C: ``(n, n)`` Christoffel matrix; g: ``(n, 1)``.
+        K, P, L: kinetic and potential energy, Lagrangian ``K - P``.
+        simplified: whether the textbook simplification ran (see :func:`derive`).
+        timings: seconds spent per phase (``"derivation"``, ``"conversion"``,
+            ``"simplification"``, ``"total"``).
+    """
+
+    robot_name: str
+    n: int
+    q: tuple
+    qd: tuple
+    parameters: tuple
+    M: sp.ImmutableMatrix
+    C: sp.ImmutableMatrix
+    g: sp.ImmutableMatrix
+    K: sp.Expr
+    P: sp.Expr
+    L: sp.Expr
+    simplified: bool
+    timings: dict
+    _chain: Any = field(repr=False)
+    _convert: Any = field(repr=False)
+    _tidy: Any = field(repr=False)
+
+    # -- derived views ---------------------------------------------------------------------
+    @cached_property
+    def steps(self) -> DerivationSteps:
+        """The intermediate steps (computed on first access)."""
+        ch, cv, tidy, n = self._chain, self._convert, self._tidy, self.n
+        p_c, Jv, v_c, Jw, w, Kt, Kr, Kl = [], [], [], [], [], [], [], []
+        for i in range(n):
+            p_c.append(sp.Matrix([tidy(cv(x)) for x in ch.p_c[i]]))
+            J = sp.Matrix(3, n, lambda r, k: tidy(cv(ch.Jv[i][r][k])))
+            Jv.append(J)
+            v_c.append(sp.Matrix([tidy(cv(se.expand(sum((ch.Jv[i][r][k] * ch.qd[k]
+                                                         for k in range(n)), se.Integer(0)))))
+                                  for r in range(3)]))
+            W = sp.Matrix(3, n, lambda r, k: tidy(cv(ch.Jw[i][r][k])))
+            Jw.append(W)
+            w.append(sp.Matrix([tidy(cv(se.expand(sum((ch.Jw[i][r][k] * ch.qd[k]
+                                                       for k in range(n)), se.Integer(0)))))
+                                for r in range(3)]))
+            kt = _quadratic(ch.M_trans[i], ch.qd)
+            kr = _quadratic(ch.M_rot[i], ch.qd)
+            Kt.append(tidy(cv(kt)))
+            Kr.append(tidy(cv(kr)))
+            Kl.append(tidy(cv(se.expand(kt + kr))))
+        P_link = [tidy(cv(x)) for x in ch.P_link]
+        return DerivationSteps(p_c, Jv, v_c, Jw, w, Kt, Kr, Kl, P_link)
+
+    def count_ops(self) -> dict:
+        """Expression sizes (sympy ``count_ops``) of M, C, g, K and P."""
+        cached = self.__dict__.get("_ops")
+        if cached is None:
+            ops = lambda m: int(sum(sp.count_ops(x) for x in m))  # noqa: E731
+            cached = {"M": ops(self.M), "C": ops(self.C), "g": ops(self.g),
+                      "K": ops([self.K]), "P": ops([self.P])}
+            self.__dict__["_ops"] = cached
+        return dict(cached)
+
+    def tau(self, qdd=None) -> sp.ImmutableMatrix:
+        """``M q̈ + C q̇ + g`` ``(n, 1)``; ``qdd`` defaults to the symbols ``qdd1..qddn``."""
+        if qdd is None:
+            qdd = [sp.Symbol(f"qdd{i + 1}") for i in range(self.n)]
+        qdd = sp.Matrix(list(qdd))
+        if qdd.shape != (self.n, 1):
+            raise ModelError(f"tau: qdd must have {self.n} entries, given {qdd.shape[0]}",
+                             "qdd", qdd)
+        return sp.ImmutableMatrix(self.M * qdd + self.C * sp.Matrix(self.qd) + self.g)
+
+    # -- output ----------------------------------------------------------------------------
+    def latex(self, steps: bool = False) -> str:
+        """A LaTeX fragment (amsmath ``align*``) with K, P, M, C and g (and the steps)."""
+        from kinedyn.symbolic._latex import latex_lines
+
+        body = " \\\\\n".join(latex_lines(self, steps))
+        return (f"% Euler-Lagrange model of {self.robot_name} (kinedyn.symbolic)\n"
+                f"\\begin{{align*}}\n{body}\n\\end{{align*}}\n")
+
+    def text(self, steps: bool = False) -> str:
+        """Plain text (sympy's ``sstr``), one ``name = expression`` line each, for terminals."""
+        out = [f"# Euler-Lagrange model of {self.robot_name}: M(q) qdd + C(q, qd) qd + g(q) = tau"]
+        if steps:
+            st = self.steps
+            for i in range(self.n):
+                k = i + 1
+                out.append(f"p_c{k} = {sp.sstr(list(st.p_c[i]))}")
+                out.append(f"v_c{k} = {sp.sstr(list(st.v_c[i]))}")
+                out.append(f"w_{k} = {sp.sstr(list(st.w[i]))}")
+                out.append(f"K_{k} = {sp.sstr(st.K_trans[i])} + {sp.sstr(st.K_rot[i])}")
+                out.append(f"P_{k} = {sp.sstr(st.P_link[i])}")
+        out.append(f"K = {sp.sstr(self.K)}")
+        out.append(f"P = {sp.sstr(self.P)}")
+        for j in range(self.n):
+            for k in range(j, self.n):
+                out.append(f"M[{j + 1},{k + 1}] = {sp.sstr(self.M[j, k])}")
+        for j in range(self.n):
+            for k in range(self.n):
+                if self.C[j, k] != 0:
+                    out.append(f"C[{j + 1},{k + 1}] = {sp.sstr(self.C[j, k])}")
+        for j in range(self.n):
+            out.append(f"g[{j + 1}] = {sp.sstr(self.g[j])}")
+        return "\n".join(out) + "\n"
+
+    def pretty(self, steps: bool = False) -> str:
+        """Same as :meth:`text` (what ``kinedyn derive`` prints without ``--latex``)."""
+        return self.text(steps)
+
+    def _repr_latex_(self) -> str:
+        from kinedyn.symbolic._latex import latex_lines
+
+        return ("$\\displaystyle \\begin{aligned}" + " \\\\ ".join(latex_lines(self, False))
+                + "\\end{aligned}$")
+
+    def __repr__(self) -> str:
+        return (f"SymbolicDynamics({self.robot_name!r}, n={self.n}, "
+                f"parameters={[str(p) for p in self.parameters]}, ops={self.count_ops()})")
+
+    def to_numeric(self, values: Mapping | None = None, *, backend: str = "auto"):
+        """Generated code that evaluates M, C and g over batches.
+
+        Args:
+            values: numbers for the parameter symbols (keys: symbols or their names);
+                required when :attr:`parameters` is not empty.
+            backend: ``"numba"`` (compiled kernels with a ``prange`` batched twin, fastest
+                once compiled), ``"numpy"`` (vectorized numpy, no compilation) or
+                ``"auto"`` (numba unless the expressions are too big to compile quickly).
+
+        Returns:
+            :class:`~kinedyn.symbolic.numeric.NumericDynamics` with ``mass_matrix(q)``,
+            ``coriolis_matrix(q, qd)``, ``gravity_vector(q)``.
+        """
+        from kinedyn.symbolic.numeric import build_numeric
+
+        return build_numeric(self, values, backend)
+
+
+def _quadratic(A, qd):
+    n = len(qd)
+    terms = [A[j][k] * qd[j] * qd[k] * (1 if j == k else 2) for j in range(n)
+             for k in range(j, n) if A[j][k] != 0]
+    return se.expand(se.Add(*terms) / 2) if terms else se.Integer(0)
+
+
+_RESERVED = ("q", "qd", "qdd", "_s", "_c")
+
+
+def _joint_symbols(n: int, robot_symbols) -> tuple[tuple, tuple]:
+    taken = {str(s) for s in robot_symbols}
+    q = tuple(sp.Symbol(f"q{i + 1}") for i in range(n))
+    qd = tuple(sp.Symbol(f"qd{i + 1}") for i in range(n))
+    clash = sorted(taken & {str(s) for s in q + qd}
+                   | {t for t in taken if t.startswith(("_s", "_c"))})
+    if clash:
+        raise ModelError(f"robot parameter symbols {clash} clash with the joint symbols "
+                         "q1..qn, qd1..qdn (rename them)", clash[0], clash)
+    return q, qd
+
+
+def _robot_symbols(robot) -> set:
+    syms: set = set()
+
+    def add(v):
+        arr = v if isinstance(v, np.ndarray) else np.asarray(v, dtype=object)
+        for x in arr.flat:
+            if isinstance(x, sp.Basic):
+                syms.update(x.free_symbols)
+
+    for j in robot.joints:
+        for v in (j.origin, j.axis, j.point):
+            add(v)
+        if j.dh is not None:
+            for v in j.dh[:4]:
+                add(v)
+    for l in robot.links:
+        add(l.mass)
+        add(l.com)
+        add(l.inertia)
+    add(robot.gravity)
+    return syms
+
+
+def derive(robot, *, simplify: bool = True) -> SymbolicDynamics:
+    """The closed-form Euler-Lagrange model of ``robot``.
+
+    Args:
+        robot: a :class:`~kinedyn.Robot` (or a built-in model's name, see
+            :func:`kinedyn.models.names`), numeric or with sympy parameters (for instance
+            ``kd.models.planar2r(symbolic=True)``, in ``l1 l2 lc1 lc2 m1 m2 I1 I2 g0``).
+            Numbers enter as they are: floats stay floats, except that values within 1e-15
+            of 0, ±1/2 or ±1 and angles within 1e-12 of a multiple of π/12 become exact (so
+            ``cos(π/2)`` is 0, not 6e-17).
+        simplify: textbook forms. Every result is already in a normal form with all
+            ``sin² + cos² = 1`` reduced; with ``simplify=True`` angle sums are folded
+            (``cos(q1 + q2)``) and coefficients collected, on the entries of at most
+            ``SMALL_CHAIN_OPS`` (chains of up to 3 joints) or ``BOUNDED_OPS`` operations
+            (longer chains; ``READABLE_OPS`` for the entries of M and g and for P, the
+            ones people read), so the cost stays bounded.
+
+    Returns:
+        :class:`SymbolicDynamics`.
+
+    >>> import kinedyn as kd
+    >>> dyn = kd.symbolic.derive(kd.models.planar2r(symbolic=True))
+    >>> dyn.g[1]
+    g0*lc2*m2*cos(q1 + q2)
+    """
+    from kinedyn.model.robot import Robot
+
+    if isinstance(robot, str):
+        from kinedyn.models import load
+
+        robot = load(robot)
+    if not isinstance(robot, Robot):
+        raise ModelError(f"derive: expected a kinedyn Robot or a model name, given "
+                         f"{type(robot).__name__}", None, robot)
+    t0 = time.perf_counter()
+    rsyms = _robot_symbols(robot)
+    q, qd = _joint_symbols(robot.n, rsyms)
+    chain = _engine.build(robot, q, qd)
+    t1 = time.perf_counter()
+
+    bases = {}
+    for i in range(robot.n):
+        bases[chain.q[i]] = q[i]
+        bases[chain.qd[i]] = qd[i]
+        if chain.revolute[i]:
+            bases[chain.s[i]] = sp.sin(q[i])
+            bases[chain.c[i]] = sp.cos(q[i])
+    for s_ in rsyms:
+        bases[se.Symbol(str(s_))] = s_
+    # Parameter symbols carry sympy assumptions (positive=True, ...) that symengine drops.
+    by_name = {sp.Symbol(str(s_)): s_ for s_ in rsyms if sp.Symbol(str(s_)) != s_}
+    convert = Converter(bases, by_name)
+
+    n = robot.n
+    sizes = {"M": [[se.count_ops(x) for x in row] for row in chain.M],
+             "C": [[se.count_ops(x) for x in row] for row in chain.C],
+             "g": [se.count_ops(x) for x in chain.g]}
+    M = [[convert(chain.M[j][k]) if k >= j else None for k in range(n)] for j in range(n)]
+    C = [[convert(x) for x in row] for row in chain.C]
+    g = [convert(x) for x in chain.g]
+    K_se = _quadratic(chain.M, chain.qd)
+    K = convert(K_se)
+    P = convert(chain.P)
+    t2 = time.perf_counter()
+
+    masses = sorted({s for l in robot.links for s in _free(l.mass)}, key=str)
+    small = n <= 3
+
+    def tidy(e, ops=None, readable=False):
+        if not simplify:
+            return e
+        limit = SMALL_CHAIN_OPS if small else BOUNDED_OPS
+        if readable:
+            limit = max(limit, READABLE_OPS)
+        if ops is None:
+            ops = sp.count_ops(e) if _small_tree(e, 4 * limit) else limit + 1
+        return textbook(e, masses, qd) if ops <= limit else e
+
+    M = [[tidy(M[j][k], sizes["M"][j][k], True) if k >= j else None for k in range(n)]
+         for j in range(n)]
+    M = sp.ImmutableMatrix(n, n, lambda j, k: M[j][k] if k >= j else M[k][j])
+    C = sp.ImmutableMatrix(n, n, lambda j, k: tidy(C[j][k], sizes["C"][j][k]))
+    g = sp.ImmutableMatrix(n, 1, lambda j, _: tidy(g[j], sizes["g"][j], True))
+    K, P = tidy(K, se.count_ops(K_se)), tidy(P, se.count_ops(chain.P), True)
+    L = K - P
+    t3 = time.perf_counter()
+    timings = {"derivation": t1 - t0, "conversion": t2 - t1, "simplification": t3 - t2,
+               "total": t3 - t0}
+    params = tuple(sorted(rsyms, key=str))
+    return SymbolicDynamics(robot.name, n, q, qd, params, M, C, g, K, P, L, simplify,
+                            timings, chain, convert, tidy)
+
+
+def _small_tree(e, limit: int = 4 * BOUNDED_OPS) -> bool:
+    """Whether ``e`` has at most ``limit`` nodes (without walking a huge tree)."""
+    for k, _ in enumerate(sp.preorder_traversal(e)):
+        if k > limit:
+            return False
+    return True
+
+
+def _free(v) -> set:
+    return set(v.free_symbols) if isinstance(v, sp.Basic) else set()
