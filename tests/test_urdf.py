@@ -1,7 +1,6 @@
 """The URDF parser: values read, fixed-joint merging, lumping, tip and base, every error."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -33,14 +33,14 @@ rather than by extra calls from Python). Kernels are compiled with FMA contracti
 """
 from __future__ import annotations
 
-from math import cos, isfinite, sin
 
 import numpy as np
 from numba import njit, prange
 
 from kinedyn.compiled import (C_ARMATURE, C_AXIS, C_DAMPING, C_FRICTION, C_INERTIA, C_KIND,
-                              C_P, C_POINT, C_R, G_GRAVITY)
-from kinedyn.kinematics._kernels import IDENTITY
+                              C_POINT, G_GRAVITY)
+from kinedyn.kinematics._kernels import IDENTITY, cross, joint_local, link_pose
+from kinedyn.kinematics._kernels import all_finite as finite
 
 # Let LLVM fuse multiply-adds (FMA); no reassociation, no NaN/inf assumptions.
 FM = {"contract"}
@@ -54,19 +54,6 @@ CHUNK = 64   # configurations per scratch allocation in the batched twins
 
 
 # --- small algebra on scalars ----------------------------------------------------------
-
-@njit(cache=True, fastmath=FM)
-def finite(x):
-    for v in x.flat:
-        if not isfinite(v):
-            return False
-    return True
-
-
-@njit(cache=True, fastmath=FM)
-def cross(a0, a1, a2, b0, b1, b2):
-    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-
 
 @njit(cache=True, fastmath=FM)
 def mcross(v, m):
@@ -135,115 +122,6 @@ def axpy6(s, x, y):
 
 
 # --- link poses, screws and transforms; the base-frame pass ----------------------------
-
-@njit(cache=True, fastmath=FM)
-def link_pose(J, i, qi, X):
-    """``X @ origin_i @ exp([S_i] q_i)``: link ``i``'s pose from its parent's ``X``.
-
-    The same product as ``compose(X, joint_transform(J, i, qi))`` of the kinematics kernels,
-    associated as ``(X @ origin) @ exp`` so that the common case of a revolute joint about
-    its frame's z axis (URDF, modified DH) rotates two columns instead of a 3x3 product.
-    """
-    a00 = X[0] * J[i, C_R] + X[1] * J[i, C_R + 3] + X[2] * J[i, C_R + 6]
-    a01 = X[0] * J[i, C_R + 1] + X[1] * J[i, C_R + 4] + X[2] * J[i, C_R + 7]
-    a02 = X[0] * J[i, C_R + 2] + X[1] * J[i, C_R + 5] + X[2] * J[i, C_R + 8]
-    a10 = X[3] * J[i, C_R] + X[4] * J[i, C_R + 3] + X[5] * J[i, C_R + 6]
-    a11 = X[3] * J[i, C_R + 1] + X[4] * J[i, C_R + 4] + X[5] * J[i, C_R + 7]
-    a12 = X[3] * J[i, C_R + 2] + X[4] * J[i, C_R + 5] + X[5] * J[i, C_R + 8]
-    a20 = X[6] * J[i, C_R] + X[7] * J[i, C_R + 3] + X[8] * J[i, C_R + 6]
-    a21 = X[6] * J[i, C_R + 1] + X[7] * J[i, C_R + 4] + X[8] * J[i, C_R + 7]
-    a22 = X[6] * J[i, C_R + 2] + X[7] * J[i, C_R + 5] + X[8] * J[i, C_R + 8]
-    p0 = X[0] * J[i, C_P] + X[1] * J[i, C_P + 1] + X[2] * J[i, C_P + 2] + X[9]
-    p1 = X[3] * J[i, C_P] + X[4] * J[i, C_P + 1] + X[5] * J[i, C_P + 2] + X[10]
-    p2 = X[6] * J[i, C_P] + X[7] * J[i, C_P + 1] + X[8] * J[i, C_P + 2] + X[11]
-    ax, ay, az = J[i, C_AXIS], J[i, C_AXIS + 1], J[i, C_AXIS + 2]
-    if J[i, C_KIND] != 0.0:
-        return (a00, a01, a02, a10, a11, a12, a20, a21, a22,
-                p0 + (a00 * ax + a01 * ay + a02 * az) * qi,
-                p1 + (a10 * ax + a11 * ay + a12 * az) * qi,
-                p2 + (a20 * ax + a21 * ay + a22 * az) * qi)
-    c, s = cos(qi), sin(qi)
-    rx, ry, rz = J[i, C_POINT], J[i, C_POINT + 1], J[i, C_POINT + 2]
-    if ax == 0.0 and ay == 0.0:
-        s = s * az  # az is +-1
-        b00, b01, b02 = a00 * c + a01 * s, a01 * c - a00 * s, a02
-        b10, b11, b12 = a10 * c + a11 * s, a11 * c - a10 * s, a12
-        b20, b21, b22 = a20 * c + a21 * s, a21 * c - a20 * s, a22
-        t0 = rx - (c * rx - s * ry)
-        t1 = ry - (s * rx + c * ry)
-        t2 = 0.0
-    else:
-        v = 1.0 - c
-        e00, e01, e02 = c + ax * ax * v, ax * ay * v - az * s, ax * az * v + ay * s
-        e10, e11, e12 = ay * ax * v + az * s, c + ay * ay * v, ay * az * v - ax * s
-        e20, e21, e22 = az * ax * v - ay * s, az * ay * v + ax * s, c + az * az * v
-        b00 = a00 * e00 + a01 * e10 + a02 * e20
-        b01 = a00 * e01 + a01 * e11 + a02 * e21
-        b02 = a00 * e02 + a01 * e12 + a02 * e22
-        b10 = a10 * e00 + a11 * e10 + a12 * e20
-        b11 = a10 * e01 + a11 * e11 + a12 * e21
-        b12 = a10 * e02 + a11 * e12 + a12 * e22
-        b20 = a20 * e00 + a21 * e10 + a22 * e20
-        b21 = a20 * e01 + a21 * e11 + a22 * e21
-        b22 = a20 * e02 + a21 * e12 + a22 * e22
-        # Rotation about the axis through r: x -> E (x - r) + r.
-        t0 = rx - (e00 * rx + e01 * ry + e02 * rz)
-        t1 = ry - (e10 * rx + e11 * ry + e12 * rz)
-        t2 = rz - (e20 * rx + e21 * ry + e22 * rz)
-    return (b00, b01, b02, b10, b11, b12, b20, b21, b22,
-            p0 + a00 * t0 + a01 * t1 + a02 * t2,
-            p1 + a10 * t0 + a11 * t1 + a12 * t2,
-            p2 + a20 * t0 + a21 * t1 + a22 * t2)
-
-
-@njit(cache=True, fastmath=FM)
-def joint_local(J, i, qi):
-    """``X_{L(i-1) L(i)}(q_i) = origin_i @ exp([S_i] q_i)`` (12-tuple); as
-    :func:`link_pose` with the parent pose the identity (written out: small tuples passed
-    between functions slow numba down)."""
-    a00, a01, a02 = J[i, C_R], J[i, C_R + 1], J[i, C_R + 2]
-    a10, a11, a12 = J[i, C_R + 3], J[i, C_R + 4], J[i, C_R + 5]
-    a20, a21, a22 = J[i, C_R + 6], J[i, C_R + 7], J[i, C_R + 8]
-    p0, p1, p2 = J[i, C_P], J[i, C_P + 1], J[i, C_P + 2]
-    ax, ay, az = J[i, C_AXIS], J[i, C_AXIS + 1], J[i, C_AXIS + 2]
-    if J[i, C_KIND] != 0.0:
-        return (a00, a01, a02, a10, a11, a12, a20, a21, a22,
-                p0 + (a00 * ax + a01 * ay + a02 * az) * qi,
-                p1 + (a10 * ax + a11 * ay + a12 * az) * qi,
-                p2 + (a20 * ax + a21 * ay + a22 * az) * qi)
-    c, s = cos(qi), sin(qi)
-    rx, ry, rz = J[i, C_POINT], J[i, C_POINT + 1], J[i, C_POINT + 2]
-    if ax == 0.0 and ay == 0.0:
-        s = s * az  # az is +-1
-        b00, b01, b02 = a00 * c + a01 * s, a01 * c - a00 * s, a02
-        b10, b11, b12 = a10 * c + a11 * s, a11 * c - a10 * s, a12
-        b20, b21, b22 = a20 * c + a21 * s, a21 * c - a20 * s, a22
-        t0 = rx - (c * rx - s * ry)
-        t1 = ry - (s * rx + c * ry)
-        t2 = 0.0
-    else:
-        v = 1.0 - c
-        e00, e01, e02 = c + ax * ax * v, ax * ay * v - az * s, ax * az * v + ay * s
-        e10, e11, e12 = ay * ax * v + az * s, c + ay * ay * v, ay * az * v - ax * s
-        e20, e21, e22 = az * ax * v - ay * s, az * ay * v + ax * s, c + az * az * v
-        b00 = a00 * e00 + a01 * e10 + a02 * e20
-        b01 = a00 * e01 + a01 * e11 + a02 * e21
-        b02 = a00 * e02 + a01 * e12 + a02 * e22
-        b10 = a10 * e00 + a11 * e10 + a12 * e20
-        b11 = a10 * e01 + a11 * e11 + a12 * e21
-        b12 = a10 * e02 + a11 * e12 + a12 * e22
-        b20 = a20 * e00 + a21 * e10 + a22 * e20
-        b21 = a20 * e01 + a21 * e11 + a22 * e21
-        b22 = a20 * e02 + a21 * e12 + a22 * e22
-        # Rotation about the axis through r: x -> E (x - r) + r.
-        t0 = rx - (e00 * rx + e01 * ry + e02 * rz)
-        t1 = ry - (e10 * rx + e11 * ry + e12 * rz)
-        t2 = rz - (e20 * rx + e21 * ry + e22 * rz)
-    return (b00, b01, b02, b10, b11, b12, b20, b21, b22,
-            p0 + a00 * t0 + a01 * t1 + a02 * t2,
-            p1 + a10 * t0 + a11 * t1 + a12 * t2,
-            p2 + a20 * t0 + a21 * t1 + a22 * t2)
-
 
 @njit(cache=True, fastmath=FM)
 def screw_local(J, i):

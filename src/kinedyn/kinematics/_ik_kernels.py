@@ -18,8 +18,8 @@ from math import atan2, pi, sqrt, isfinite
 import numpy as np
 from numba import njit, prange
 
-from kinedyn.compiled import C_KIND, G_TOOL_P, G_TOOL_R
-from kinedyn.kinematics._kernels import IDENTITY, axes_world, compose, joint_transform, row_pose
+from kinedyn.compiled import C_KIND
+from kinedyn.kinematics._kernels import fk_jacobian
 
 POSE = 0
 POSITION = 1
@@ -42,31 +42,6 @@ NP = 10
 DEFAULTS = {P_LAM0: 0.1, P_LAM_UP: 10.0, P_LAM_DOWN: 0.4, P_MAX_STEP: 1.0, P_STALL: 6.0}
 LAM_MIN = 1e-12
 LAM_MAX = 1e6
-
-
-@njit(cache=True)
-def fk_jacobian(J, G, q, Jw):
-    """End-effector pose (12-tuple) and world Jacobian ``Jw`` (6, n), rows [v; w]."""
-    n = J.shape[0]
-    X = IDENTITY
-    for i in range(n):
-        X = compose(X, joint_transform(J, i, q[i]))
-        z0, z1, z2, o0, o1, o2 = axes_world(J, i, X)
-        Jw[0, i], Jw[1, i], Jw[2, i] = o0, o1, o2
-        Jw[3, i], Jw[4, i], Jw[5, i] = z0, z1, z2
-    X = compose(X, row_pose(G, G_TOOL_R, G_TOOL_P))
-    pe0, pe1, pe2 = X[9], X[10], X[11]
-    for i in range(n):
-        z0, z1, z2 = Jw[3, i], Jw[4, i], Jw[5, i]
-        if J[i, C_KIND] == 0.0:
-            d0, d1, d2 = pe0 - Jw[0, i], pe1 - Jw[1, i], pe2 - Jw[2, i]
-            Jw[0, i] = z1 * d2 - z2 * d1
-            Jw[1, i] = z2 * d0 - z0 * d2
-            Jw[2, i] = z0 * d1 - z1 * d0
-        else:
-            Jw[0, i], Jw[1, i], Jw[2, i] = z0, z1, z2
-            Jw[3, i], Jw[4, i], Jw[5, i] = 0.0, 0.0, 0.0
-    return X
 
 
 @njit(cache=True)

@@ -13,6 +13,9 @@ from numba import njit, prange
 
 from kinedyn.compiled import C_AXIS, C_KIND, C_P, C_POINT, C_R, G_TOOL_P, G_TOOL_R
 
+# Let LLVM fuse multiply-adds (FMA); no reassociation, no NaN/inf assumptions.
+FM = {"contract"}
+
 IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
 
 
@@ -43,25 +46,112 @@ def row_pose(row, off_r, off_p):
             row[off_p], row[off_p + 1], row[off_p + 2])
 
 
-@njit(cache=True)
-def joint_transform(J, i, qi):
-    """``X_{L(i-1) L(i)}(q_i) = origin_i @ exp([S_i] q_i)`` as a 12-tuple."""
+@njit(cache=True, fastmath=FM)
+def link_pose(J, i, qi, X):
+    """``X @ origin_i @ exp([S_i] q_i)``: link ``i``'s pose from its parent's ``X``.
+
+    Associated as ``(X @ origin) @ exp`` so that the common case of a revolute joint about
+    its frame's z axis (URDF, modified DH) rotates two columns instead of a 3x3 product.
+    """
+    a00 = X[0] * J[i, C_R] + X[1] * J[i, C_R + 3] + X[2] * J[i, C_R + 6]
+    a01 = X[0] * J[i, C_R + 1] + X[1] * J[i, C_R + 4] + X[2] * J[i, C_R + 7]
+    a02 = X[0] * J[i, C_R + 2] + X[1] * J[i, C_R + 5] + X[2] * J[i, C_R + 8]
+    a10 = X[3] * J[i, C_R] + X[4] * J[i, C_R + 3] + X[5] * J[i, C_R + 6]
+    a11 = X[3] * J[i, C_R + 1] + X[4] * J[i, C_R + 4] + X[5] * J[i, C_R + 7]
+    a12 = X[3] * J[i, C_R + 2] + X[4] * J[i, C_R + 5] + X[5] * J[i, C_R + 8]
+    a20 = X[6] * J[i, C_R] + X[7] * J[i, C_R + 3] + X[8] * J[i, C_R + 6]
+    a21 = X[6] * J[i, C_R + 1] + X[7] * J[i, C_R + 4] + X[8] * J[i, C_R + 7]
+    a22 = X[6] * J[i, C_R + 2] + X[7] * J[i, C_R + 5] + X[8] * J[i, C_R + 8]
+    p0 = X[0] * J[i, C_P] + X[1] * J[i, C_P + 1] + X[2] * J[i, C_P + 2] + X[9]
+    p1 = X[3] * J[i, C_P] + X[4] * J[i, C_P + 1] + X[5] * J[i, C_P + 2] + X[10]
+    p2 = X[6] * J[i, C_P] + X[7] * J[i, C_P + 1] + X[8] * J[i, C_P + 2] + X[11]
     ax, ay, az = J[i, C_AXIS], J[i, C_AXIS + 1], J[i, C_AXIS + 2]
-    if J[i, C_KIND] == 0.0:
-        c, s = cos(qi), sin(qi)
+    if J[i, C_KIND] != 0.0:
+        return (a00, a01, a02, a10, a11, a12, a20, a21, a22,
+                p0 + (a00 * ax + a01 * ay + a02 * az) * qi,
+                p1 + (a10 * ax + a11 * ay + a12 * az) * qi,
+                p2 + (a20 * ax + a21 * ay + a22 * az) * qi)
+    c, s = cos(qi), sin(qi)
+    rx, ry, rz = J[i, C_POINT], J[i, C_POINT + 1], J[i, C_POINT + 2]
+    if ax == 0.0 and ay == 0.0:
+        s = s * az  # az is +-1
+        b00, b01, b02 = a00 * c + a01 * s, a01 * c - a00 * s, a02
+        b10, b11, b12 = a10 * c + a11 * s, a11 * c - a10 * s, a12
+        b20, b21, b22 = a20 * c + a21 * s, a21 * c - a20 * s, a22
+        t0 = rx - (c * rx - s * ry)
+        t1 = ry - (s * rx + c * ry)
+        t2 = 0.0
+    else:
         v = 1.0 - c
-        rx, ry, rz = J[i, C_POINT], J[i, C_POINT + 1], J[i, C_POINT + 2]
         e00, e01, e02 = c + ax * ax * v, ax * ay * v - az * s, ax * az * v + ay * s
         e10, e11, e12 = ay * ax * v + az * s, c + ay * ay * v, ay * az * v - ax * s
         e20, e21, e22 = az * ax * v - ay * s, az * ay * v + ax * s, c + az * az * v
+        b00 = a00 * e00 + a01 * e10 + a02 * e20
+        b01 = a00 * e01 + a01 * e11 + a02 * e21
+        b02 = a00 * e02 + a01 * e12 + a02 * e22
+        b10 = a10 * e00 + a11 * e10 + a12 * e20
+        b11 = a10 * e01 + a11 * e11 + a12 * e21
+        b12 = a10 * e02 + a11 * e12 + a12 * e22
+        b20 = a20 * e00 + a21 * e10 + a22 * e20
+        b21 = a20 * e01 + a21 * e11 + a22 * e21
+        b22 = a20 * e02 + a21 * e12 + a22 * e22
         # Rotation about the axis through r: x -> E (x - r) + r.
         t0 = rx - (e00 * rx + e01 * ry + e02 * rz)
         t1 = ry - (e10 * rx + e11 * ry + e12 * rz)
         t2 = rz - (e20 * rx + e21 * ry + e22 * rz)
-        E = (e00, e01, e02, e10, e11, e12, e20, e21, e22, t0, t1, t2)
+    return (b00, b01, b02, b10, b11, b12, b20, b21, b22,
+            p0 + a00 * t0 + a01 * t1 + a02 * t2,
+            p1 + a10 * t0 + a11 * t1 + a12 * t2,
+            p2 + a20 * t0 + a21 * t1 + a22 * t2)
+
+
+@njit(cache=True, fastmath=FM)
+def joint_local(J, i, qi):
+    """``X_{L(i-1) L(i)}(q_i) = origin_i @ exp([S_i] q_i)`` (12-tuple); as
+    :func:`link_pose` with the parent pose the identity (written out: small tuples passed
+    between functions slow numba down)."""
+    a00, a01, a02 = J[i, C_R], J[i, C_R + 1], J[i, C_R + 2]
+    a10, a11, a12 = J[i, C_R + 3], J[i, C_R + 4], J[i, C_R + 5]
+    a20, a21, a22 = J[i, C_R + 6], J[i, C_R + 7], J[i, C_R + 8]
+    p0, p1, p2 = J[i, C_P], J[i, C_P + 1], J[i, C_P + 2]
+    ax, ay, az = J[i, C_AXIS], J[i, C_AXIS + 1], J[i, C_AXIS + 2]
+    if J[i, C_KIND] != 0.0:
+        return (a00, a01, a02, a10, a11, a12, a20, a21, a22,
+                p0 + (a00 * ax + a01 * ay + a02 * az) * qi,
+                p1 + (a10 * ax + a11 * ay + a12 * az) * qi,
+                p2 + (a20 * ax + a21 * ay + a22 * az) * qi)
+    c, s = cos(qi), sin(qi)
+    rx, ry, rz = J[i, C_POINT], J[i, C_POINT + 1], J[i, C_POINT + 2]
+    if ax == 0.0 and ay == 0.0:
+        s = s * az  # az is +-1
+        b00, b01, b02 = a00 * c + a01 * s, a01 * c - a00 * s, a02
+        b10, b11, b12 = a10 * c + a11 * s, a11 * c - a10 * s, a12
+        b20, b21, b22 = a20 * c + a21 * s, a21 * c - a20 * s, a22
+        t0 = rx - (c * rx - s * ry)
+        t1 = ry - (s * rx + c * ry)
+        t2 = 0.0
     else:
-        E = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, ax * qi, ay * qi, az * qi)
-    return compose(row_pose(J[i], C_R, C_P), E)
+        v = 1.0 - c
+        e00, e01, e02 = c + ax * ax * v, ax * ay * v - az * s, ax * az * v + ay * s
+        e10, e11, e12 = ay * ax * v + az * s, c + ay * ay * v, ay * az * v - ax * s
+        e20, e21, e22 = az * ax * v - ay * s, az * ay * v + ax * s, c + az * az * v
+        b00 = a00 * e00 + a01 * e10 + a02 * e20
+        b01 = a00 * e01 + a01 * e11 + a02 * e21
+        b02 = a00 * e02 + a01 * e12 + a02 * e22
+        b10 = a10 * e00 + a11 * e10 + a12 * e20
+        b11 = a10 * e01 + a11 * e11 + a12 * e21
+        b12 = a10 * e02 + a11 * e12 + a12 * e22
+        b20 = a20 * e00 + a21 * e10 + a22 * e20
+        b21 = a20 * e01 + a21 * e11 + a22 * e21
+        b22 = a20 * e02 + a21 * e12 + a22 * e22
+        # Rotation about the axis through r: x -> E (x - r) + r.
+        t0 = rx - (e00 * rx + e01 * ry + e02 * rz)
+        t1 = ry - (e10 * rx + e11 * ry + e12 * rz)
+        t2 = rz - (e20 * rx + e21 * ry + e22 * rz)
+    return (b00, b01, b02, b10, b11, b12, b20, b21, b22,
+            p0 + a00 * t0 + a01 * t1 + a02 * t2,
+            p1 + a10 * t0 + a11 * t1 + a12 * t2,
+            p2 + a20 * t0 + a21 * t1 + a22 * t2)
 
 
 @njit(cache=True)
@@ -70,6 +160,11 @@ def all_finite(x):
         if not isfinite(v):
             return False
     return True
+
+
+@njit(cache=True, fastmath=FM)
+def cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 @njit(cache=True)
@@ -84,7 +179,7 @@ def write_pose(X, out):
 def fk_tuple(J, G, q):
     X = IDENTITY
     for i in range(J.shape[0]):
-        X = compose(X, joint_transform(J, i, q[i]))
+        X = link_pose(J, i, q[i], X)
     return compose(X, row_pose(G, G_TOOL_R, G_TOOL_P))
 
 
@@ -109,7 +204,7 @@ def link_poses_one(J, q, out):
     X = IDENTITY
     write_pose(X, out[0])
     for i in range(J.shape[0]):
-        X = compose(X, joint_transform(J, i, q[i]))
+        X = link_pose(J, i, q[i], X)
         write_pose(X, out[i + 1])
 
 
@@ -133,36 +228,42 @@ def axes_world(J, i, X):
 
 
 @njit(cache=True)
-def jacobian_one(J, G, q, local, out):
-    """Geometric Jacobian (6, n) of the end-effector origin, rows [v; w].
+def fk_jacobian(J, G, q, Jw):
+    """End-effector pose (12-tuple) and world Jacobian ``Jw`` (6, n), rows [v; w].
 
-    World axes, or end-effector axes when ``local``. The first pass leaves each joint's axis
-    point in the linear rows; the second turns it into ``z x (p_E - o)``. Returns False (and
-    leaves ``out`` undefined) if ``q`` is not finite.
+    The first pass leaves each joint's axis point in the linear rows; the second turns it
+    into ``z x (p_E - o)``.
     """
-    if not all_finite(q):
-        return False
     n = J.shape[0]
     X = IDENTITY
     for i in range(n):
-        X = compose(X, joint_transform(J, i, q[i]))
+        X = link_pose(J, i, q[i], X)
         z0, z1, z2, o0, o1, o2 = axes_world(J, i, X)
-        out[0, i], out[1, i], out[2, i] = o0, o1, o2
-        out[3, i], out[4, i], out[5, i] = z0, z1, z2
+        Jw[0, i], Jw[1, i], Jw[2, i] = o0, o1, o2
+        Jw[3, i], Jw[4, i], Jw[5, i] = z0, z1, z2
     X = compose(X, row_pose(G, G_TOOL_R, G_TOOL_P))
     pe0, pe1, pe2 = X[9], X[10], X[11]
     for i in range(n):
-        z0, z1, z2 = out[3, i], out[4, i], out[5, i]
+        z0, z1, z2 = Jw[3, i], Jw[4, i], Jw[5, i]
         if J[i, C_KIND] == 0.0:
-            d0, d1, d2 = pe0 - out[0, i], pe1 - out[1, i], pe2 - out[2, i]
-            out[0, i] = z1 * d2 - z2 * d1
-            out[1, i] = z2 * d0 - z0 * d2
-            out[2, i] = z0 * d1 - z1 * d0
+            Jw[0, i], Jw[1, i], Jw[2, i] = cross(z0, z1, z2, pe0 - Jw[0, i], pe1 - Jw[1, i],
+                                                 pe2 - Jw[2, i])
         else:
-            out[0, i], out[1, i], out[2, i] = z0, z1, z2
-            out[3, i], out[4, i], out[5, i] = 0.0, 0.0, 0.0
+            Jw[0, i], Jw[1, i], Jw[2, i] = z0, z1, z2
+            Jw[3, i], Jw[4, i], Jw[5, i] = 0.0, 0.0, 0.0
+    return X
+
+
+@njit(cache=True)
+def jacobian_one(J, G, q, local, out):
+    """Geometric Jacobian (6, n) of the end-effector origin, rows [v; w], in world axes or
+    in end-effector axes when ``local``. Returns False (and leaves ``out`` undefined) if
+    ``q`` is not finite."""
+    if not all_finite(q):
+        return False
+    X = fk_jacobian(J, G, q, out)
     if local:
-        for i in range(n):
+        for i in range(J.shape[0]):
             for r in (0, 3):
                 a0, a1, a2 = out[r, i], out[r + 1, i], out[r + 2, i]
                 out[r, i] = X[0] * a0 + X[3] * a1 + X[6] * a2
@@ -178,11 +279,6 @@ def jacobian_many(J, G, q, local, out):
 
 
 @njit(cache=True)
-def _cross(a0, a1, a2, b0, b1, b2):
-    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-
-
-@njit(cache=True)
 def jacobian_dot_qd_one(J, G, q, qd, out):
     """``J_dot @ qd`` (6,) in world axes: the end-effector origin's classical acceleration
     and angular acceleration at ``qdd = 0``."""
@@ -193,32 +289,32 @@ def jacobian_dot_qd_one(J, G, q, qd, out):
     v0 = v1 = v2 = 0.0  # velocity of the current link's origin
     p0 = p1 = p2 = 0.0  # the current link's origin
     for i in range(n):
-        X = compose(X, joint_transform(J, i, q[i]))
+        X = link_pose(J, i, q[i], X)
         z0, z1, z2, o0, o1, o2 = axes_world(J, i, X)
-        c0, c1, c2 = _cross(w0, w1, w2, o0 - p0, o1 - p1, o2 - p2)
+        c0, c1, c2 = cross(w0, w1, w2, o0 - p0, o1 - p1, o2 - p2)
         vo0, vo1, vo2 = v0 + c0, v1 + c1, v2 + c2
         s[i, 0], s[i, 1], s[i, 2], s[i, 3], s[i, 4], s[i, 5] = z0, z1, z2, o0, o1, o2
         s[i, 6], s[i, 7], s[i, 8], s[i, 9], s[i, 10], s[i, 11] = w0, w1, w2, vo0, vo1, vo2
         if J[i, C_KIND] == 0.0:
             w0, w1, w2 = w0 + z0 * qd[i], w1 + z1 * qd[i], w2 + z2 * qd[i]
-            c0, c1, c2 = _cross(w0, w1, w2, X[9] - o0, X[10] - o1, X[11] - o2)
+            c0, c1, c2 = cross(w0, w1, w2, X[9] - o0, X[10] - o1, X[11] - o2)
             v0, v1, v2 = vo0 + c0, vo1 + c1, vo2 + c2
         else:
-            c0, c1, c2 = _cross(w0, w1, w2, X[9] - p0, X[10] - p1, X[11] - p2)
+            c0, c1, c2 = cross(w0, w1, w2, X[9] - p0, X[10] - p1, X[11] - p2)
             v0, v1, v2 = v0 + c0 + z0 * qd[i], v1 + c1 + z1 * qd[i], v2 + c2 + z2 * qd[i]
         p0, p1, p2 = X[9], X[10], X[11]
     X = compose(X, row_pose(G, G_TOOL_R, G_TOOL_P))
     pe0, pe1, pe2 = X[9], X[10], X[11]
-    c0, c1, c2 = _cross(w0, w1, w2, pe0 - p0, pe1 - p1, pe2 - p2)
+    c0, c1, c2 = cross(w0, w1, w2, pe0 - p0, pe1 - p1, pe2 - p2)
     ve0, ve1, ve2 = v0 + c0, v1 + c1, v2 + c2
     for r in range(6):
         out[r] = 0.0
     for i in range(n):
         z0, z1, z2 = s[i, 0], s[i, 1], s[i, 2]
-        zd0, zd1, zd2 = _cross(s[i, 6], s[i, 7], s[i, 8], z0, z1, z2)  # rate of the axis
+        zd0, zd1, zd2 = cross(s[i, 6], s[i, 7], s[i, 8], z0, z1, z2)  # rate of the axis
         if J[i, C_KIND] == 0.0:
-            a0, a1, a2 = _cross(zd0, zd1, zd2, pe0 - s[i, 3], pe1 - s[i, 4], pe2 - s[i, 5])
-            b0, b1, b2 = _cross(z0, z1, z2, ve0 - s[i, 9], ve1 - s[i, 10], ve2 - s[i, 11])
+            a0, a1, a2 = cross(zd0, zd1, zd2, pe0 - s[i, 3], pe1 - s[i, 4], pe2 - s[i, 5])
+            b0, b1, b2 = cross(z0, z1, z2, ve0 - s[i, 9], ve1 - s[i, 10], ve2 - s[i, 11])
             out[0] += (a0 + b0) * qd[i]
             out[1] += (a1 + b1) * qd[i]
             out[2] += (a2 + b2) * qd[i]
