@@ -25,3 +25,14 @@ UR5_URDF = "ur_description/urdf/ur5_robot.urdf"
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261212)
+
+
+# Property tests explore new examples on every developer run, but CI must be reproducible:
+# with CI set, hypothesis derives its examples from the test names alone.
+import os  # noqa: E402
+
+from hypothesis import settings  # noqa: E402
+
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")

@@ -29,3 +29,18 @@ def entry(kernel, *args: Any) -> Callable:
         fn = kernel.overloads[types].entry_point
         _ENTRIES[key] = fn
     return fn
+
+
+# Entry points of the single-configuration kernels for the canonical argument types (the
+# packed J, G; contiguous float64 vectors; plain flags; a fresh output), keyed by kernel
+# alone so that the fast paths skip even ``numba.typeof``. Only the fast paths use them,
+# after checking exactly those types.
+FAST: dict = {}
+
+
+def fast(kernel, *args: Any) -> Callable:
+    """The entry point of ``kernel`` for the canonical types of ``args`` (see ``FAST``)."""
+    fn = FAST.get(kernel)
+    if fn is None:
+        fn = FAST[kernel] = entry(kernel, *args)
+    return fn

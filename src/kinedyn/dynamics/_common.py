@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinedyn._fastcall import entry
+from kinedyn._fastcall import FAST, fast  # noqa: F401  (re-exported to the wrappers)
 from kinedyn._validate import joint_array, not_finite
 from kinedyn.compiled import C_ARMATURE
 from kinedyn.errors import ShapeError
@@ -12,20 +12,6 @@ from kinedyn.errors import ShapeError
 # x.dtype is F64`` inline: identity tests cost a few ns, ``joint_array`` a few hundred.
 ND = np.ndarray
 F64 = np.dtype(np.float64)
-
-# Entry points of the single-configuration kernels for the canonical argument types (the
-# packed J, G; contiguous float64 vectors; an int flag; a fresh output), which skip numba's
-# per-call type resolution. Only the fast paths call them, after checking exactly that.
-FAST: dict = {}
-
-
-def fast(kernel, *args):
-    """The entry point of ``kernel`` for ``args``' types (see :mod:`kinedyn._fastcall`)."""
-    fn = FAST.get(kernel)
-    if fn is None:
-        fn = FAST[kernel] = entry(kernel, *args)
-    return fn
-
 
 def arrays(n: int, values: tuple, names: tuple[str, ...]) -> list[np.ndarray]:
     """Each value as a C-contiguous float64 ``(..., n)`` array (ShapeError names the culprit)."""

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinedyn._fastcall import entry
+from kinedyn._fastcall import FAST, fast
 from kinedyn._validate import batch_pair, joint_array, not_finite
 from kinedyn.compiled import compiled
 from kinedyn.errors import ShapeError
@@ -12,7 +12,6 @@ from kinedyn.kinematics import _kernels as K
 __all__ = ["fk", "link_poses", "jacobian", "jacobian_dot_qd"]
 
 _F8 = np.dtype(np.float64)
-_FAST: dict[str, object] = {}  # kernel name -> entry point for the canonical argument types
 
 
 def _canonical(q, n: int) -> bool:
@@ -46,7 +45,7 @@ def fk(robot, q) -> np.ndarray:
     c = robot._cache.get("compiled") or compiled(robot)
     if _canonical(q, c.n):
         out = np.empty((4, 4))
-        fn = _FAST.get("fk") or _FAST.setdefault("fk", entry(K.fk_one, c.J, c.G, q, out))
+        fn = FAST.get(K.fk_one) or fast(K.fk_one, c.J, c.G, q, out)
         if fn(c.J, c.G, q, out):
             return out
         raise not_finite("q", q)
@@ -100,8 +99,7 @@ def jacobian(robot, q, frame: str = "world") -> np.ndarray:
     c = robot._cache.get("compiled") or compiled(robot)
     if _canonical(q, c.n):
         out = np.empty((6, c.n))
-        fn = _FAST.get("jac") or _FAST.setdefault("jac", entry(K.jacobian_one, c.J, c.G, q,
-                                                               local, out))
+        fn = FAST.get(K.jacobian_one) or fast(K.jacobian_one, c.J, c.G, q, local, out)
         if fn(c.J, c.G, q, local, out):
             return out
         raise not_finite("q", q)
