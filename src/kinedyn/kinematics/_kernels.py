@@ -51,7 +51,7 @@ def link_pose(J, i, qi, X):
     """``X @ origin_i @ exp([S_i] q_i)``: link ``i``'s pose from its parent's ``X``.
 
     Associated as ``(X @ origin) @ exp`` so that the common case of a revolute joint about
-    its frame's z axis (URDF, modified DH) rotates two columns instead of a 3x3 product.
+    one of its frame's axes (URDF, DH) rotates two columns instead of a 3x3 product.
     """
     a00 = X[0] * J[i, C_R] + X[1] * J[i, C_R + 3] + X[2] * J[i, C_R + 6]
     a01 = X[0] * J[i, C_R + 1] + X[1] * J[i, C_R + 4] + X[2] * J[i, C_R + 7]
@@ -81,6 +81,22 @@ def link_pose(J, i, qi, X):
         t0 = rx - (c * rx - s * ry)
         t1 = ry - (s * rx + c * ry)
         t2 = 0.0
+    elif ax == 0.0 and az == 0.0:  # about +-y (URDF pitch joints, DH with alpha = +-90 deg)
+        s = s * ay
+        b00, b01, b02 = a00 * c - a02 * s, a01, a00 * s + a02 * c
+        b10, b11, b12 = a10 * c - a12 * s, a11, a10 * s + a12 * c
+        b20, b21, b22 = a20 * c - a22 * s, a21, a20 * s + a22 * c
+        t0 = rx - (c * rx + s * rz)
+        t1 = 0.0
+        t2 = rz - (c * rz - s * rx)
+    elif ay == 0.0 and az == 0.0:  # about +-x
+        s = s * ax
+        b00, b01, b02 = a00, a01 * c + a02 * s, a02 * c - a01 * s
+        b10, b11, b12 = a10, a11 * c + a12 * s, a12 * c - a11 * s
+        b20, b21, b22 = a20, a21 * c + a22 * s, a22 * c - a21 * s
+        t0 = 0.0
+        t1 = ry - (c * ry - s * rz)
+        t2 = rz - (s * ry + c * rz)
     else:
         v = 1.0 - c
         e00, e01, e02 = c + ax * ax * v, ax * ay * v - az * s, ax * az * v + ay * s
@@ -107,51 +123,8 @@ def link_pose(J, i, qi, X):
 
 @njit(cache=True, fastmath=FM)
 def joint_local(J, i, qi):
-    """``X_{L(i-1) L(i)}(q_i) = origin_i @ exp([S_i] q_i)`` (12-tuple); as
-    :func:`link_pose` with the parent pose the identity (written out: small tuples passed
-    between functions slow numba down)."""
-    a00, a01, a02 = J[i, C_R], J[i, C_R + 1], J[i, C_R + 2]
-    a10, a11, a12 = J[i, C_R + 3], J[i, C_R + 4], J[i, C_R + 5]
-    a20, a21, a22 = J[i, C_R + 6], J[i, C_R + 7], J[i, C_R + 8]
-    p0, p1, p2 = J[i, C_P], J[i, C_P + 1], J[i, C_P + 2]
-    ax, ay, az = J[i, C_AXIS], J[i, C_AXIS + 1], J[i, C_AXIS + 2]
-    if J[i, C_KIND] != 0.0:
-        return (a00, a01, a02, a10, a11, a12, a20, a21, a22,
-                p0 + (a00 * ax + a01 * ay + a02 * az) * qi,
-                p1 + (a10 * ax + a11 * ay + a12 * az) * qi,
-                p2 + (a20 * ax + a21 * ay + a22 * az) * qi)
-    c, s = cos(qi), sin(qi)
-    rx, ry, rz = J[i, C_POINT], J[i, C_POINT + 1], J[i, C_POINT + 2]
-    if ax == 0.0 and ay == 0.0:
-        s = s * az  # az is +-1
-        b00, b01, b02 = a00 * c + a01 * s, a01 * c - a00 * s, a02
-        b10, b11, b12 = a10 * c + a11 * s, a11 * c - a10 * s, a12
-        b20, b21, b22 = a20 * c + a21 * s, a21 * c - a20 * s, a22
-        t0 = rx - (c * rx - s * ry)
-        t1 = ry - (s * rx + c * ry)
-        t2 = 0.0
-    else:
-        v = 1.0 - c
-        e00, e01, e02 = c + ax * ax * v, ax * ay * v - az * s, ax * az * v + ay * s
-        e10, e11, e12 = ay * ax * v + az * s, c + ay * ay * v, ay * az * v - ax * s
-        e20, e21, e22 = az * ax * v - ay * s, az * ay * v + ax * s, c + az * az * v
-        b00 = a00 * e00 + a01 * e10 + a02 * e20
-        b01 = a00 * e01 + a01 * e11 + a02 * e21
-        b02 = a00 * e02 + a01 * e12 + a02 * e22
-        b10 = a10 * e00 + a11 * e10 + a12 * e20
-        b11 = a10 * e01 + a11 * e11 + a12 * e21
-        b12 = a10 * e02 + a11 * e12 + a12 * e22
-        b20 = a20 * e00 + a21 * e10 + a22 * e20
-        b21 = a20 * e01 + a21 * e11 + a22 * e21
-        b22 = a20 * e02 + a21 * e12 + a22 * e22
-        # Rotation about the axis through r: x -> E (x - r) + r.
-        t0 = rx - (e00 * rx + e01 * ry + e02 * rz)
-        t1 = ry - (e10 * rx + e11 * ry + e12 * rz)
-        t2 = rz - (e20 * rx + e21 * ry + e22 * rz)
-    return (b00, b01, b02, b10, b11, b12, b20, b21, b22,
-            p0 + a00 * t0 + a01 * t1 + a02 * t2,
-            p1 + a10 * t0 + a11 * t1 + a12 * t2,
-            p2 + a20 * t0 + a21 * t1 + a22 * t2)
+    """``X_{L(i-1) L(i)}(q_i) = origin_i @ exp([S_i] q_i)`` (12-tuple)."""
+    return link_pose(J, i, qi, IDENTITY)
 
 
 @njit(cache=True)
