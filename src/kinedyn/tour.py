@@ -11,6 +11,12 @@ import kinedyn as kd
 from kinedyn.spatial import matrix_to_rpy
 
 
+def _seconds(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
 def _head(title: str) -> str:
     return f"== {title} " + "=" * max(0, 74 - len(title))
 
@@ -35,10 +41,9 @@ def kinematics() -> str:
     Xp = kd.fk(puma, qp)
     J = kd.jacobian(puma, qp)
     sv = np.linalg.svd(J, compute_uv=False)
-    t0 = time.perf_counter()
     batch = np.random.default_rng(0).uniform(-np.pi, np.pi, (10_000, 6))
-    kd.fk(puma, batch)
-    dt = time.perf_counter() - t0
+    first = _seconds(lambda: kd.fk(puma, batch[:2]))  # compiles, or loads the disk cache
+    dt = _seconds(lambda: kd.fk(puma, batch))
     return "\n".join([
         _head("Forward kinematics and Jacobians"),
         f"planar2r (l1 = 1, l2 = 0.8) at q = {q}:",
@@ -47,7 +52,8 @@ def kinematics() -> str:
         f"puma560 at q = {qp}:",
         f"  position [m] {Xp[:3, 3]}, rpy [rad] {matrix_to_rpy(Xp[:3, :3])}",
         f"  Jacobian singular values {sv}  (manipulability {np.prod(sv):.4g})",
-        f"  10 000 poses in one batched call: {dt * 1e3:.1f} ms",
+        f"  10 000 poses in one batched call: {dt * 1e3:.2f} ms "
+        f"(the first call, {first:.2f} s, compiled the kernel or loaded it from the disk cache)",
     ])
 
 
@@ -70,16 +76,22 @@ def dynamics() -> str:
     return "\n".join([
         _head("Dynamics: M(q) qdd + C(q, qd) qd + g(q) = tau"),
         f"planar2r at q = {q}, qd = {qd}:",
-        f"  M = {M.tolist()}",
+        f"  M = {_mat(M)}",
         f"      SPEC M11 = {M11:.12f}",
-        f"  C (Christoffel) = {C.tolist()}",
-        f"      SPEC C      = {C_spec.tolist()}",
+        f"  C (Christoffel) = {_mat(C)}",
+        f"      SPEC C      = {_mat(C_spec)}",
         f"  g = {g}   (SPEC g1 = {(m1 * lc1 + m2 * l1) * g0 * np.cos(q[0]) + m2 * lc2 * g0 * np.cos(q.sum()):.10f})",
-        f"  max |(Mdot - 2C) + (Mdot - 2C)^T| = {Mdot_minus_2C_skew:.2e}  (skew-symmetric)",
+        f"  max |(Mdot - 2C) + (Mdot - 2C)^T| = {Mdot_minus_2C_skew:.1e}  (skew-symmetric; "
+        "Mdot by central differences)",
         f"panda holding q = {qp}: gravity torques tau = {tau} N m",
         f"  falling freely from qd = 0.3 rad/s: qdd = forward_dynamics(...) = {qdd}",
         f"  rnea(q, qd, qdd) gives back tau = 0 to {np.max(np.abs(back)):.1e} N m",
     ])
+
+
+def _mat(A) -> str:
+    return np.array2string(np.asarray(A), precision=12, floatmode="fixed", suppress_small=True,
+                           separator=", ", max_line_width=200).replace("\n", "")
 
 
 def _skew_check(arm, q, qd, h=1e-6) -> float:
@@ -98,6 +110,7 @@ def inverse_kinematics() -> str:
     err = max(np.max(np.abs(kd.fk(puma, s) - X)) for s in all8)
     panda = kd.models.load("panda")
     Xp = kd.fk(panda, np.array([0.3, -0.4, 0.2, -2.1, 0.1, 1.9, 0.5]))
+    kd.ik(panda, Xp, seed=1)  # the first call compiles the solver (or loads it from disk)
     t0 = time.perf_counter()
     res = kd.ik(panda, Xp, seed=1)
     dt = time.perf_counter() - t0
@@ -115,7 +128,7 @@ def inverse_kinematics() -> str:
     lines += [f"  {s}" for s in all8]
     lines += [f"panda (7 DoF, no closed form), numerical: success={res.success}, "
               f"residual {float(res.residual):.1e}, {res.iterations} iterations, "
-              f"{dt * 1e3:.1f} ms ({res.message})"]
+              f"{dt * 1e3:.3f} ms ({res.message})"]
     return "\n".join(lines)
 
 
