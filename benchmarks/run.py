@@ -47,23 +47,31 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="smaller batches and samples")
     p.add_argument("--only", nargs="+", choices=AREAS, help="areas to run")
     p.add_argument("--json", help="write all rows to this JSON file")
+    p.add_argument("--skip-missing", action="store_true",
+                   help="skip an area whose anchor is not installed (default: fail)")
     args = p.parse_args(argv)
     sys.path.insert(0, str(HERE.parent))
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}")
     everything = {}
+    missing = []
     for area in args.only or AREAS:
+        print(f"\n[{area}]")
         try:
             mod = importlib.import_module(f"benchmarks.bench_{area}")
+            rows = mod.run(quick=args.quick)
         except ModuleNotFoundError as exc:
-            print(f"\n[{area}] skipped: {exc}")
+            # Without its anchor a benchmark compares nothing: say so loudly.
+            print(f"  not run: {exc} (install the extra: pip install -e '.[bench]')")
+            missing.append(area)
             continue
-        print(f"\n[{area}]")
-        rows = mod.run(quick=args.quick)
         print_table(rows)
         everything[area] = rows
     if args.json:
         Path(args.json).write_text(json.dumps(everything, indent=2))
+    if missing and not args.skip_missing:
+        print(f"\nfailed: no anchor for {', '.join(missing)}", file=sys.stderr)
+        return 1
     return 0
 
 

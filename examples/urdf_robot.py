@@ -3,24 +3,13 @@
 Run: python examples/urdf_robot.py [path/to/robot.urdf [tip_link]]
 """
 import sys
-import site
-import sysconfig
-from pathlib import Path
 
 import numpy as np
 
 import kinedyn as kd
 
 
-def example_robot_data(relpath):
-    for sp in [sysconfig.get_paths()["purelib"], *site.getsitepackages()]:
-        p = Path(sp) / "cmeel.prefix/share/example-robot-data/robots" / relpath
-        if p.exists():
-            return str(p)
-    sys.exit("pass a URDF path, or install example-robot-data (pip install example-robot-data)")
-
-
-path = sys.argv[1] if len(sys.argv) > 1 else example_robot_data(
+path = sys.argv[1] if len(sys.argv) > 1 else kd.models.example_robot_data(
     "panda_description/urdf/panda.urdf")
 tip = sys.argv[2] if len(sys.argv) > 2 else None
 robot = kd.Robot.from_urdf(path, tip=tip)

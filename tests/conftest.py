@@ -1,21 +1,15 @@
 """Shared test fixtures: paths of real robot descriptions, random generators."""
 from __future__ import annotations
 
-import site
-import sysconfig
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+import kinedyn as kd
+
 
 def erd_urdf(relpath: str) -> str:
-    """Path of a URDF of the ``example-robot-data`` package (installed under cmeel.prefix)."""
-    for sp in [sysconfig.get_paths()["purelib"], *site.getsitepackages()]:
-        p = Path(sp) / "cmeel.prefix" / "share" / "example-robot-data" / "robots" / relpath
-        if p.exists():
-            return str(p)
-    raise FileNotFoundError(f"{relpath} (is example-robot-data installed?)")
+    """Path of a URDF of the ``example-robot-data`` package."""
+    return kd.models.example_robot_data(relpath)
 
 
 PANDA_URDF = "panda_description/urdf/panda.urdf"
@@ -36,3 +30,6 @@ from hypothesis import settings  # noqa: E402
 settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
+    # The oracles' tests skip where an oracle is missing; in CI that would hide them.
+    import pinocchio  # noqa: F401
+    import roboticstoolbox  # noqa: F401

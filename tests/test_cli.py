@@ -1,7 +1,9 @@
 """The command line: each subcommand's output, JSON, and one-line errors with status 1."""
 import json
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -55,8 +57,20 @@ def test_fk_text_and_json(capsys):
     (["fk", "/no/such/file.urdf"], "file.urdf"),
     (["frobnicate"], "invalid choice"),
     (["fk", "planar2r", "--tip", "x"], "--tip applies to URDF files only"),
+    (["ik", "planar2r", "--pos", "1", "1", "--rpy", "0", "0", "0"], "--rpy needs a 3-D"),
+    (["ik", "ur5", "--pos", "0.3", "0.2", "0.4", "--all"], "needs a full pose: add --rpy"),
+    (["ik", "planar2r", "--pos", "1", "2", "3", "4"], "target"),
+    (["ik", "planar2r"], "--pos"),
+    (["dynamics", "planar2r", "--q", "1"], "--q needs 2 values"),
+    (["dynamics", "planar2r", "--qd", "nan", "0"], "non-finite"),
+    (["derive", "nosuchrobot"], "unknown model"),
+    (["bench", "nosuchrobot"], "unknown model"),
+    (["fk", "BROKEN_URDF"], "xml"),
 ])
-def test_bad_input_is_one_line_and_status_1(capsys, argv, fragment):
+def test_bad_input_is_one_line_and_status_1(capsys, tmp_path, argv, fragment):
+    broken = tmp_path / "broken.urdf"
+    broken.write_text("<robot name='r'><link name='a'></robot>")
+    argv = [str(broken) if a == "BROKEN_URDF" else a for a in argv]
     code, out, err = run(capsys, *argv)
     assert code == 1
     assert fragment in err
@@ -84,7 +98,15 @@ def test_ik_all_and_numeric(capsys):
     for s in sols:
         np.testing.assert_allclose(kd.fk(kd.models.planar2r(), s)[:2, 3], [1.2, 0.5], atol=1e-10)
     code, out, err = run(capsys, "ik", "planar2r", "--pos", "5", "0", "--all")
-    assert code == 1 and "unreachable" in err.lower()
+    assert code == 1 and "outside the workspace" in err
+    # Limits: the text says how many of all the solutions are within them.
+    X = kd.fk(kd.models.load("puma560"), [0.3, -0.6, 0.4, 0.5, -0.7, 0.2])
+    from kinedyn.spatial import matrix_to_rpy
+    pose = [str(v) for v in X[:3, 3]] + ["--rpy"] + [str(v) for v in matrix_to_rpy(X[:3, :3])]
+    code, out, _ = run(capsys, "ik", "puma560", "--pos", *pose, "--all")
+    assert code == 0 and "of 8 within the joint limits" in out
+    code, out, _ = run(capsys, "ik", "puma560", "--pos", *pose, "--all", "--no-limits", "--json")
+    assert len(json.loads(out)["solutions"]) == 8
     code, out, _ = run(capsys, "ik", "puma560", "--pos", "0.5", "0.1", "0.3", "--json")
     assert json.loads(out)["success"] is True
 
@@ -96,7 +118,8 @@ def test_derive_latex(capsys):
 
 
 def test_console_script_is_installed():
-    proc = subprocess.run([sys.executable, "-m", "kinedyn.cli", "fk", "planar2r", "--q", "x"],
-                          capture_output=True, text=True)
+    exe = shutil.which("kinedyn") or str(Path(sys.executable).with_name("kinedyn"))
+    assert Path(exe).exists(), "the kinedyn console script is not installed"
+    proc = subprocess.run([exe, "fk", "planar2r", "--q", "x"], capture_output=True, text=True)
     assert proc.returncode == 1
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr

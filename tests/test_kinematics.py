@@ -142,8 +142,13 @@ def test_shape_and_value_errors(fn):
         fn(r, [0.0, np.nan])
     with pytest.raises(kd.ShapeError, match="non-finite value inf"):
         fn(r, np.array([[0.0, 0.0], [np.inf, 0.0]]))
-    with pytest.raises(kd.ShapeError, match="not a numeric array"):
+    with pytest.raises(kd.ShapeError, match="not a real numeric array"):
         fn(r, ["a", "b"])
+    with pytest.raises(kd.ShapeError, match="complex"):
+        fn(r, np.zeros(2) + 1j)
+    with pytest.raises(kd.ShapeError, match="bool"):
+        fn(r, np.array([True, False]))
+    np.testing.assert_array_equal(fn(r, np.array([0, 1])), fn(r, [0.0, 1.0]))  # ints are fine
 
 
 def test_jacobian_errors():

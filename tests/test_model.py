@@ -117,11 +117,29 @@ def test_from_dh_row_forms_and_errors():
         kd.Robot.from_dh([42])
     with pytest.raises(kd.ModelError, match="unknown DH convention"):
         kd.Robot.from_dh([(1.0, 0, 0, 0)], convention="craig")
+    with pytest.raises(kd.ModelError, match="DH row 1: alpha must be a finite real number"):
+        kd.Robot.from_dh([(1.0, 0, 0, 0), (1.0, "x", 0, 0)])
+    with pytest.raises(kd.ModelError, match="DH row 0: d must be a finite real number"):
+        kd.Robot.from_dh([(1.0, 0, np.nan, 0)])
+    # Any iterable of rows will do, a generator included.
+    assert kd.Robot.from_dh((1.0, 0, 0, 0) for _ in range(3)).n == 3
 
 
 def test_unknown_model_lists_the_names():
     with pytest.raises(kd.ModelError, match="planar2r"):
         kd.models.load("nonexistent")
+    with pytest.raises(kd.ModelError, match="unknown model"):
+        kd.models.load(["ur5"])
+    with pytest.raises(kd.ModelError, match="model 'ur5': .*unexpected keyword"):
+        kd.models.load("ur5", foo=1)
+
+
+def test_joint_limit_error_carries_values():
+    e = kd.JointLimitError("elbow", 3.5, -3.0, 3.0)
+    assert (e.joint, e.value, e.lower, e.upper) == ("elbow", 3.5, -3.0, 3.0)
+    assert "joint 'elbow': value 3.5 outside its limits [-3, 3]" == str(e)
+    assert str(kd.JointLimitError("elbow", 3.5, -3, 3, message="custom")) == "custom"
+    assert isinstance(e, kd.KinedynError) and isinstance(e, ValueError)
 
 
 def test_symbolic_robot_refuses_numeric_algorithms():

@@ -118,7 +118,7 @@ def test_unknown_name_raises_model_error_listing_the_names():
 
 def test_load_passes_keyword_arguments():
     assert kd.models.load("ur5", g0=1.62).gravity[2] == pytest.approx(-1.62)
-    with pytest.raises(TypeError):
+    with pytest.raises(kd.ModelError, match="unexpected keyword argument 'bogus'"):
         kd.models.load("puma560", bogus=1)
 
 

@@ -91,10 +91,11 @@ def _zero(expr) -> bool:
 
 
 def _spec_2r(dyn):
-    P = {str(s): s for s in dyn.parameters}
-    l1, lc1, lc2, m1, m2, I1, I2, g0 = (P[k] for k in "l1 lc1 lc2 m1 m2 I1 I2 g0".split())
+    # Plain symbols, as a user types them: the derivation must be in exactly these.
+    l1, lc1, lc2, m1, m2, I1, I2, g0 = sp.symbols("l1 lc1 lc2 m1 m2 I1 I2 g0")
     q1, q2 = dyn.q
     qd1, qd2 = dyn.qd
+    assert set(dyn.parameters) >= {l1, lc1, lc2, m1, m2, I1, I2, g0}
     M = sp.Matrix([[m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * sp.cos(q2)) + I1 + I2,
                     m2 * (lc2**2 + l1 * lc2 * sp.cos(q2)) + I2],
                    [m2 * (lc2**2 + l1 * lc2 * sp.cos(q2)) + I2, m2 * lc2**2 + I2]])

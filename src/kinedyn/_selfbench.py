@@ -3,14 +3,25 @@ comparison with Pinocchio and the Robotics Toolbox is ``python benchmarks/run.py
 from __future__ import annotations
 
 import time
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 
 import kinedyn as kd
 
 
-def _best_us(fn, number: int, repeat: int = 5) -> float:
+def best_us(fn: Callable[[], object], number: int | None = None, repeat: int = 5) -> float:
+    """Best-of-``repeat`` mean time of one ``fn()`` call, in microseconds.
+
+    ``number`` calls per repeat; by default enough for about 0.1 s. Warms up first
+    (compilation, caches).
+    """
+    fn()
+    if number is None:
+        t0 = time.perf_counter()
+        fn()
+        one = max(time.perf_counter() - t0, 1e-7)
+        number = max(1, min(200_000, int(0.1 / one)))
     best = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -46,6 +57,6 @@ def run(models: list[str], batch: int = 10_000) -> Iterator[str]:
             fn(one)
             first = time.perf_counter() - t0
             fn(many[:2])
-            per_call = _best_us(lambda: fn(one), 2000)
-            per_config = _best_us(lambda: fn(many), 3, repeat=3) / batch
+            per_call = best_us(lambda: fn(one), 2000)
+            per_config = best_us(lambda: fn(many), 3, repeat=3) / batch
             yield f"{name:<10} {algo:<18} {first:>14.3f} {per_call:>14.2f} {per_config:>20.3f}"

@@ -59,8 +59,7 @@ def cmd_models(args) -> None:
     rows = []
     for name in kd.models.names():
         r = kd.models.load(name)
-        kinds = "".join("R" if k == "revolute" else "P" for k in r.kinds)
-        rows.append({"name": name, "dof": r.n, "joints": kinds, "source": r.source})
+        rows.append({"name": name, "dof": r.n, "joints": r.kind_string, "source": r.source})
     if args.json:
         print(json.dumps(rows, indent=2))
         return
@@ -90,17 +89,16 @@ def cmd_ik(args) -> None:
     robot = _robot(args.model, args.tip)
     pos = np.array(args.pos, dtype=float)
     if args.rpy is not None:
+        if len(pos) != 3:
+            raise CliError(f"--rpy needs a 3-D position --pos x y z, given {len(pos)} values")
         target = make_pose(rpy_to_matrix(np.array(args.rpy, dtype=float)), pos)
     else:
         target = pos
     if args.all:
-        sols = kd.ik_analytic(robot, target)
-        data = {"robot": robot.name, "solutions": sols.tolist()}
-        lines = [f"{robot.name}: {len(sols)} closed-form solution(s) [rad or m]"]
-        lines += [f"  {i + 1}: {_fmt(s)}" for i, s in enumerate(sols)]
-        _emit(args, data, "\n".join(lines))
+        _ik_all(args, robot, target)
         return
-    res = kd.ik(robot, target, position_only=args.rpy is None, seed=args.seed)
+    res = kd.ik(robot, target, position_only=args.rpy is None, seed=args.seed,
+                respect_limits=not args.no_limits)
     data = {"robot": robot.name, "q": np.asarray(res.q).tolist(), "success": bool(res.success),
             "iterations": int(res.iterations), "residual": float(res.residual),
             "message": res.message}
@@ -110,6 +108,29 @@ def cmd_ik(args) -> None:
     _emit(args, data, text)
     if not res.success:
         raise SystemExit(1)
+
+
+def _ik_all(args, robot, target) -> None:
+    try:
+        every = kd.ik_analytic(robot, target, respect_limits=False)
+    except kd.ShapeError as exc:
+        if args.rpy is None and exc.name == "target":
+            raise CliError(f"--all for {robot.name} needs a full pose: add --rpy r p y "
+                           f"({exc})") from None
+        raise
+    if args.no_limits:
+        sols, note = every, "joint limits ignored"
+    else:
+        try:
+            sols = kd.ik_analytic(robot, target)
+        except kd.JointLimitError as exc:
+            raise CliError(f"{exc} (or pass --no-limits)") from None
+        note = f"{len(sols)} of {len(every)} within the joint limits"
+    data = {"robot": robot.name, "solutions": sols.tolist(), "all_solutions": every.tolist(),
+            "respect_limits": not args.no_limits}
+    lines = [f"{robot.name}: {len(sols)} closed-form solution(s) [rad or m], {note}"]
+    lines += [f"  {i + 1}: {_fmt(s)}" for i, s in enumerate(sols)]
+    _emit(args, data, "\n".join(lines))
 
 
 def cmd_dynamics(args) -> None:
@@ -194,6 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="target position x y z [m] (x y for planar arms)")
     s.add_argument("--rpy", type=float, nargs=3, help="target roll pitch yaw [rad]")
     s.add_argument("--all", action="store_true", help="every closed-form solution")
+    s.add_argument("--no-limits", action="store_true",
+                   help="ignore joint limits (keep solutions outside them)")
     s.add_argument("--seed", type=int, default=0, help="seed of the numerical solver")
     s.set_defaults(fn=cmd_ik)
 
@@ -230,6 +253,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     except SystemExit as exc:  # --help, --version, or a command's own failure status
         return int(exc.code or 0) if isinstance(exc.code, int) else 1
+    except BrokenPipeError:  # output piped into `head` and the like: not an error
+        sys.stderr.close()
+        return 0
     except (CliError, kd.KinedynError, OSError) as exc:
         print(f"kinedyn: error: {exc}", file=sys.stderr)
         return 1

@@ -70,11 +70,12 @@ class JointLimitError(KinedynError):
         lower, upper: its limits.
     """
 
-    def __init__(self, joint: str, value: float, lower: float, upper: float) -> None:
+    def __init__(self, joint: str, value: float, lower: float, upper: float,
+                 message: str | None = None) -> None:
         self.joint = joint
         self.value = float(value)
         self.lower = float(lower)
         self.upper = float(upper)
-        super().__init__(
+        super().__init__(message or (
             f"joint {joint!r}: value {value:.6g} outside its limits [{lower:.6g}, {upper:.6g}]"
-        )
+        ))

@@ -25,8 +25,7 @@ def models() -> str:
     lines = [_head("Built-in robots (kd.models)")]
     for name in kd.models.names():
         r = kd.models.load(name)
-        kinds = "".join("R" if k == "revolute" else "P" for k in r.kinds)
-        lines.append(f"  {name:<9} {r.n} DoF  {kinds:<7} {r.source}")
+        lines.append(f"  {name:<9} {r.n} DoF  {r.kind_string:<7} {r.source}")
     return "\n".join(lines)
 
 

@@ -11,7 +11,7 @@ inertia are given in it.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping, Sequence
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
@@ -67,6 +67,13 @@ def _as_row(row: Any, i: int) -> DHRow:
                      f"(a, alpha, d, theta[, kind]), given {row!r}", f"row {i}", row)
 
 
+def _is_real(value) -> bool:
+    try:
+        return bool(np.isfinite(float(value))) and not isinstance(value, (str, bytes, bool))
+    except (TypeError, ValueError):
+        return False
+
+
 def _math(symbolic: bool):
     if symbolic:
         import sympy as sp
@@ -93,7 +100,7 @@ def dh_transform(a, alpha, d, theta, convention: str = "standard") -> np.ndarray
                      "'modified')", "convention", convention)
 
 
-def robot_from_dh(rows: Sequence[Any], convention: str = "standard", *, name: str = "dh_robot",
+def robot_from_dh(rows: Iterable[Any], convention: str = "standard", *, name: str = "dh_robot",
                   gravity: Any = (0.0, 0.0, -9.81), tool: Any = None, base_name: str = "base",
                   tip_name: str = "tool", source: str = "") -> Robot:
     """A :class:`Robot` from DH rows.
@@ -112,6 +119,7 @@ def robot_from_dh(rows: Sequence[Any], convention: str = "standard", *, name: st
     if convention not in ("standard", "modified"):
         raise ModelError(f"unknown DH convention {convention!r} (expected 'standard' or "
                          "'modified')", "convention", convention)
+    rows = list(rows)
     if len(rows) == 0:
         raise ModelError("robot_from_dh: no DH rows given", "rows")
     joints, links = [], []
@@ -120,6 +128,11 @@ def robot_from_dh(rows: Sequence[Any], convention: str = "standard", *, name: st
         if row.kind not in JOINT_KINDS:
             raise ModelError(f"DH row {i}: unknown joint kind {row.kind!r} (expected one of "
                              f"{', '.join(JOINT_KINDS)})", f"row {i}", row.kind)
+        for key in ("a", "alpha", "d", "theta"):
+            value = getattr(row, key)
+            if not (_is_symbolic(value) or _is_real(value)):
+                raise ModelError(f"DH row {i}: {key} must be a finite real number or a sympy "
+                                 f"expression, given {value!r}", f"row {i}", value)
         F = dh_transform(row.a, row.alpha, row.d, row.theta, convention)
         if convention == "modified":
             axis, point = np.array([0.0, 0.0, 1.0]), np.zeros(3)

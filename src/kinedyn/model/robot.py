@@ -324,6 +324,11 @@ class Robot:
         return tuple(j.kind for j in self.joints)
 
     @property
+    def kind_string(self) -> str:
+        """The joint kinds as letters, base to tip: ``"RRPR"`` for a SCARA."""
+        return "".join("R" if j.kind == "revolute" else "P" for j in self.joints)
+
+    @property
     def is_symbolic(self) -> bool:
         """True when some parameter is a sympy expression with free symbols."""
         cached = self._cache.get("is_symbolic")
@@ -398,5 +403,4 @@ class Robot:
         return robot_from_urdf(path_or_xml, base=base, tip=tip, **kwargs)
 
     def __repr__(self) -> str:
-        kinds = "".join("R" if j.kind == "revolute" else "P" for j in self.joints)
-        return f"Robot({self.name!r}, n={self.n}, joints={kinds})"
+        return f"Robot({self.name!r}, n={self.n}, joints={self.kind_string})"

@@ -15,7 +15,7 @@ from kinedyn.models.scara import scara
 from kinedyn.models.stanford import stanford
 from kinedyn.models.ur5 import ur5
 
-__all__ = ["load", "names", "describe", "planar2r", "planar3r", "scara", "stanford", "puma560",
+__all__ = ["example_robot_data", "load", "names", "describe", "planar2r", "planar3r", "scara", "stanford", "puma560",
            "ur5", "panda", "iiwa", "PUMA560_MOTORS"]
 
 _REGISTRY: dict[str, Callable] = {
@@ -37,15 +37,35 @@ def names() -> list[str]:
 
 def load(name: str, **kwargs):
     """The built-in robot ``name`` (see :func:`names`), with its factory's keyword arguments."""
-    try:
-        factory = _REGISTRY[name]
-    except KeyError:
+    factory = _REGISTRY.get(name) if isinstance(name, str) else None
+    if factory is None:
         raise ModelError(f"unknown model {name!r}; built-in models: {', '.join(_REGISTRY)}",
-                         name) from None
-    return factory(**kwargs)
+                         str(name))
+    try:
+        return factory(**kwargs)
+    except TypeError as exc:  # an unknown or ill-typed keyword
+        raise ModelError(f"model {name!r}: {exc}", name) from None
+
+
+def example_robot_data(relpath: str) -> str:
+    """Path of a robot description of the ``example-robot-data`` package (which installs it
+    under ``site-packages/cmeel.prefix``), e.g. ``"ur_description/urdf/ur5_robot.urdf"``.
+
+    Raises ``ModelError`` when the file (or the package) is not there.
+    """
+    import site
+    import sysconfig
+    from pathlib import Path
+
+    for sp in [sysconfig.get_paths()["purelib"], *site.getsitepackages()]:
+        p = Path(sp) / "cmeel.prefix" / "share" / "example-robot-data" / "robots" / relpath
+        if p.exists():
+            return str(p)
+    raise ModelError(f"{relpath} not found: is example-robot-data installed? "
+                     "(pip install example-robot-data)", relpath)
 
 
 def describe(name: str) -> str:
     """The first paragraph of the model's docstring: what it is and where it comes from."""
-    doc = (load.__globals__["_REGISTRY"][name].__doc__ or "").strip()
+    doc = (_REGISTRY[name].__doc__ or "").strip()
     return " ".join(doc.split("\n\n")[0].split())

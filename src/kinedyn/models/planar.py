@@ -28,7 +28,7 @@ def planar2r(l1=1.0, l2=1.0, lc1=0.5, lc2=0.5, m1=1.0, m2=1.0, I1=1.0 / 12, I2=1
         import sympy as sp
 
         l1, l2, lc1, lc2, m1, m2, I1, I2, g0 = sp.symbols(
-            "l1 l2 lc1 lc2 m1 m2 I1 I2 g0", positive=True)
+            "l1 l2 lc1 lc2 m1 m2 I1 I2 g0")
         lib = lambda rows: np.array(rows, dtype=object)  # noqa: E731
     else:
         lib = np.array
