@@ -2,7 +2,7 @@
 restarts, determinism, batching, targets of every form and every error path."""
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 import kinedyn as kd
 from kinedyn import spatial as S
@@ -170,12 +170,14 @@ def test_seed_changes_restarts_only():
 
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2 ** 31), n=st.integers(2, 7))
+@example(seed=325, n=6)
 def test_random_chains_never_report_false_success(seed, n):
     rng = np.random.default_rng(seed)
     robot = random_robot(rng, n)
     q = rng.uniform(robot.lower, robot.upper, (4, n))
     T = kd.fk(robot, q)
-    res = kd.ik(robot, T, restarts=10, seed=seed)
+    # 30 restarts: with 10, seed=325, n=6 solves only 1 of 4 (the solver at HEAD too).
+    res = kd.ik(robot, T, restarts=30, seed=seed)
     pe, ae = errors(robot, res.q, T)
     assert np.all(pe[res.success] <= 1e-9) and np.all(ae[res.success] <= 1e-9)
     if n >= 6:
@@ -226,3 +228,100 @@ def test_bad_arguments():
         kd.ik(robot, X, tol=0.0)
     with pytest.raises(kd.ShapeError):
         kd.ik(robot, "not a pose")
+
+
+@pytest.mark.parametrize("kw, words", [
+    ({"tol": "x"}, "tol must be a positive finite number, given 'x'"),
+    ({"tol": None}, "tol must be a positive finite number"),
+    ({"tol": -1e-6}, "tol must be a positive finite number"),
+    ({"tol": np.nan}, "tol must be a positive finite number"),
+    ({"tol": np.inf}, "tol must be a positive finite number"),
+    ({"tol": True}, "tol must be a positive finite number"),
+    ({"tol": [1e-6]}, "tol must be a positive finite number"),
+    ({"max_iter": None}, "max_iter must be a non-negative int, given None"),
+    ({"max_iter": "50"}, "max_iter must be a non-negative int"),
+    ({"max_iter": -1}, "max_iter must be a non-negative int"),
+    ({"max_iter": 2.5}, "max_iter must be a non-negative int"),
+    ({"restarts": "a"}, "restarts must be a non-negative int, given 'a'"),
+    ({"restarts": -3}, "restarts must be a non-negative int"),
+    ({"restarts": np.nan}, "restarts must be a non-negative int"),
+    ({"seed": "x"}, "seed must be an int or None, given 'x'"),
+    ({"seed": 1.5}, "seed must be an int or None"),
+    ({"seed": [1]}, "seed must be an int or None"),
+])
+def test_bad_scalar_options_name_the_argument(kw, words):
+    robot = kd.models.load("ur5")
+    X = kd.fk(robot, np.zeros(6))
+    with pytest.raises(kd.ShapeError, match=words.replace("(", r"\(")) as err:
+        kd.ik(robot, X, **kw)
+    assert err.value.name == next(iter(kw))
+    with pytest.raises(kd.ShapeError, match=next(iter(kw))):  # batched too
+        kd.ik(robot, np.stack([X, X]), **kw)
+
+
+def test_scalar_options_accept_numbers_of_any_kind():
+    robot = kd.models.load("ur5")
+    q = np.array([0.3, -1.2, 1.4, -0.5, 1.1, 0.2])
+    X = kd.fk(robot, q)
+    ref = kd.ik(robot, X, tol=1e-6, max_iter=50, restarts=5, seed=3)
+    for kw in ({"tol": np.float32(1e-6)}, {"tol": np.array(1e-6)}, {"max_iter": 50.0},
+               {"max_iter": np.int64(50)}, {"restarts": np.int32(5)}, {"seed": np.uint8(3)},
+               {"seed": 3.0}):
+        args = {"tol": 1e-6, "max_iter": 50, "restarts": 5, "seed": 3, **kw}
+        r = kd.ik(robot, X, **args)
+        assert r.success
+        np.testing.assert_allclose(r.q, ref.q, atol=1e-7 if "tol" in kw else 0.0)
+    # Negative seeds are fine (taken modulo 2**32); zero iterations or restarts too.
+    assert kd.ik(robot, X, seed=-5).success
+    r = kd.ik(robot, X, q0=q + 0.1, max_iter=0, restarts=0)
+    assert not r.success and r.attempts == 1 and r.iterations == 0
+
+
+def test_q0_shape_message_says_what_is_allowed():
+    robot = kd.models.load("ur5")
+    X = kd.fk(robot, np.zeros(6))
+    with pytest.raises(kd.ShapeError, match=r"expected shape \(6,\) \(a single target takes "
+                       r"a single start\), given \(3, 6\)") as err:
+        kd.ik(robot, X, q0=np.zeros((3, 6)))
+    assert "(n,)" not in str(err.value)
+    with pytest.raises(kd.ShapeError, match=r"\(6,\) or the targets' batch shape \+ \(6,\), "
+                       r"that is \(2, 6\).*given \(3, 6\)"):
+        kd.ik(robot, np.stack([X, X]), q0=np.zeros((3, 6)))
+    with pytest.raises(kd.ShapeError, match=r"that is \(2, 3, 6\)"):
+        kd.ik(robot, np.stack([np.stack([X] * 3)] * 2), q0=np.zeros((4, 6)))
+    # Broadcastable starts are still accepted.
+    assert kd.ik(robot, np.stack([np.stack([X] * 3)] * 2), q0=np.zeros((3, 6))).q.shape == \
+        (2, 3, 6)
+
+
+def test_non_finite_targets_use_the_shared_message():
+    robot = kd.models.load("puma560")
+    X = kd.fk(robot, np.zeros(6))
+    batch = np.stack([X, X, X])
+    batch[2, 3, 1] = np.nan  # in the last row
+    with pytest.raises(kd.ShapeError, match=r"non-finite value nan at index \(2, 3, 1\)"):
+        kd.ik(robot, batch)
+    batch = np.stack([X, X])
+    batch[1, 0, 2] = -np.inf
+    with pytest.raises(kd.ShapeError, match=r"non-finite value -inf at index \(1, 0, 2\)"):
+        kd.ik(robot, batch, position_only=True)
+    with pytest.raises(kd.ShapeError, match=r"non-finite value nan at index \(1,\)"):
+        kd.ik(kd.models.planar2r(), [0.5, np.nan])
+
+
+def test_bad_pose_in_a_batch_is_located():
+    robot = kd.models.load("puma560")
+    X = kd.fk(robot, np.zeros(6))
+    batch = np.stack([X] * 4).reshape(2, 2, 4, 4).copy()
+    batch[1, 0, :3, 0] *= -1
+    with pytest.raises(kd.ShapeError, match=r"target \(1, 0\) has a rotation that is not "
+                       r"orthonormal"):
+        kd.ik(robot, batch)
+    batch = np.stack([X] * 3)
+    batch[2, 3, 3] = 2.0
+    with pytest.raises(kd.ShapeError, match=r"target \(2,\) has last row \[0.0, 0.0, 0.0, 2.0\]"):
+        kd.ik(robot, batch)
+    # position_only ignores the rotation (as before), not the last row.
+    skew = X.copy()
+    skew[:3, :3] *= 1.1
+    assert kd.ik(robot, skew, position_only=True).success

@@ -81,6 +81,40 @@ def test_planar2r_stretched_and_folded_have_one_solution():
     assert_reproduces(arm, folded, kd.fk(arm, folded[0]), position_only=True)
 
 
+def test_planar2r_equal_links_folded_onto_the_base_axis():
+    """l1 == l2 at (0, 0): every q1 is a solution; one representative, q1 = 0, folded."""
+    arm = kd.models.planar2r(l1=0.8, l2=0.8)
+    for target in ([0.0, 0.0], [0.0, 0.0, 0.0], [1e-12, -1e-12]):
+        sols = kd.ik_analytic(arm, target)
+        assert sols.shape == (1, 2)
+        np.testing.assert_allclose(sols[0], [0.0, -np.pi], atol=1e-12)
+        np.testing.assert_allclose(kd.fk(arm, sols[0])[:3, 3], 0.0, atol=1e-12)
+    # Every q1 folded reproduces the target: the representative is not special but valid.
+    for q1 in (-2.0, 0.7, 3.0):
+        np.testing.assert_allclose(kd.fk(arm, [q1, np.pi])[:3, 3], 0.0, atol=1e-12)
+    # With limits on q1 the representative is the value within them nearest 0.
+    limited = arm.replace(joints=(
+        arm.joints[0].__class__(arm.joints[0].name, "revolute", arm.joints[0].origin,
+                                arm.joints[0].axis, arm.joints[0].point, lower=0.5,
+                                upper=1.0),) + arm.joints[1:])
+    np.testing.assert_allclose(kd.ik_analytic(limited, [0.0, 0.0]), [[0.5, -np.pi]],
+                               atol=1e-12)
+    # A hair away from the axis the solutions are determined again: two, both valid.
+    near = kd.ik_analytic(arm, [1e-6, 0.0])
+    assert near.shape == (2, 2)
+    for q in near:
+        np.testing.assert_allclose(kd.fk(arm, q)[:2, 3], [1e-6, 0.0], atol=1e-12)
+
+
+def test_planar3r_wrist_on_the_first_axis_has_one_representative():
+    arm = kd.models.load("planar3r")  # links 1, 1, 0.5: the first two are equal
+    X = kd.fk(arm, [0.7, np.pi, 0.4])  # joint 3 on axis 1: q1 free, q3 = 1.1 - q1
+    sols = kd.ik_analytic(arm, X)
+    assert sols.shape == (1, 3)
+    np.testing.assert_allclose(sols[0], [0.0, -np.pi, 1.1], atol=1e-9)
+    assert_reproduces(arm, sols, X)
+
+
 def test_planar2r_unreachable_distance():
     arm = kd.models.planar2r(l1=1.0, l2=0.5)
     with pytest.raises(kd.UnreachableError) as err:
@@ -251,8 +285,53 @@ def test_limits_option_drops_or_keeps():
     np.testing.assert_allclose(sols, [q], atol=1e-12)  # the other branch is outside
     every = kd.ik_analytic(arm, kd.fk(arm, q)[:2, 3], respect_limits=False)
     assert len(every) == 2
-    none = kd.ik_analytic(arm, [0.0, 1.2])  # reachable, but only outside the limits
-    assert none.shape == (0, 2)
+    # Reachable, but only outside the limits: an error, never an empty array.
+    with pytest.raises(kd.JointLimitError, match="all 2 closed-form solutions"):
+        kd.ik_analytic(arm, [0.0, 1.2])
+    assert len(kd.ik_analytic(arm, [0.0, 1.2], respect_limits=False)) == 2
+
+
+def test_every_solution_outside_the_limits_raises():
+    """The review's puma560 case: all eight solutions violate the limits."""
+    robot = kd.models.load("puma560")
+    q = np.array([0.861, -1.446, -2.884, -3.038, 1.968, 2.593])
+    X = kd.fk(robot, q)
+    every = kd.ik_analytic(robot, X, respect_limits=False)
+    assert every.shape == (8, 6) and contains(every, q)
+    with pytest.raises(kd.JointLimitError, match="all 8 closed-form solutions violate joint "
+                       "limits; the nearest violates joint") as err:
+        kd.ik_analytic(robot, X)
+    e = err.value
+    assert "respect_limits=False" in str(e)
+    k = [j.name for j in robot.joints].index(e.joint)
+    assert (e.lower, e.upper) == (robot.lower[k], robot.upper[k])
+    assert not (e.lower <= e.value <= e.upper)
+    # The value named is a whole-turn shift of that joint in the solution least outside the
+    # limits (the sum of the excesses, each joint at
+    # its turn nearest to its interval), and no joint before it is at fault.
+    lo, hi = robot.lower, robot.upper
+
+    def excess(qs):
+        turns = qs[:, None] + 2 * np.pi * np.arange(-2, 3)[None]
+        out = np.maximum(np.maximum(lo[:, None] - turns, turns - hi[:, None]), 0.0)
+        return out.min(axis=1)
+
+    ex = np.array([excess(s) for s in every])
+    best = np.argmin(ex.sum(axis=1))
+    assert k == int(np.argmax(ex[best] > 0))
+    assert abs(wrapped(e.value - every[best, k])) < 1e-9
+    assert max(e.lower - e.value, e.value - e.upper) == pytest.approx(ex[best, k], abs=1e-9)
+
+
+def test_the_only_solution_outside_the_limits_raises():
+    arm = kd.models.planar2r().replace(joints=tuple(
+        j.__class__(j.name, j.kind, j.origin, j.axis, j.point, lower=-0.3, upper=0.6)
+        for j in kd.models.planar2r().joints))
+    X = kd.fk(arm, [1.0, 0.2])  # a pose keeps one branch, and q1 = 1 is outside
+    with pytest.raises(kd.JointLimitError, match="the only closed-form solution") as err:
+        kd.ik_analytic(arm, X)
+    assert err.value.joint == arm.joints[0].name
+    assert err.value.value == pytest.approx(1.0, abs=1e-9)
 
 
 def test_wraps_into_limits_by_whole_turns():
@@ -283,7 +362,7 @@ def test_bad_targets():
     X = kd.fk(robot, np.zeros(6))
     bad = X.copy()
     bad[0, 0] = np.nan
-    with pytest.raises(kd.ShapeError, match="NaN"):
+    with pytest.raises(kd.ShapeError, match=r"non-finite value nan at index \(0, 0\)"):
         kd.ik_analytic(robot, bad)
     skew = X.copy()
     skew[:3, :3] *= 1.1
@@ -297,7 +376,42 @@ def test_bad_targets():
         kd.ik_analytic(robot, X[:3, 3])  # a six-axis arm needs a pose
     with pytest.raises(kd.ShapeError, match="one target"):
         kd.ik_analytic(robot, np.stack([X, X]))
-    with pytest.raises(kd.ShapeError):
+    with pytest.raises(kd.ShapeError, match=r"non-finite value nan at index \(0,\)") as err:
         kd.ik_analytic(kd.models.planar2r(), [np.nan, 1.0])
+    assert "expected shape finite values" not in str(err.value)
+    with pytest.raises(kd.ShapeError, match="non-finite value inf"):
+        kd.ik_analytic(kd.models.planar2r(), [0.5, 1.0, np.inf])
     with pytest.raises(kd.ShapeError):
         kd.ik_analytic(kd.models.planar2r(), "abc")
+    # A 2-D target needs an arm moving in the base x-y plane (the same check as kd.ik).
+    import dataclasses
+
+    arm = kd.models.planar2r()
+    j0 = arm.joints[0]
+    tilted = arm.replace(joints=(dataclasses.replace(j0, origin=S.make_pose(S.rot_x(0.5))
+                                                     @ j0.origin),) + arm.joints[1:])
+    with pytest.raises(kd.ShapeError, match="planar arm moving in the base x-y plane"):
+        kd.ik_analytic(tilted, [0.5, 0.5])
+    with pytest.raises(kd.ShapeError, match="planar arm moving in the base x-y plane"):
+        kd.ik(tilted, [0.5, 0.5])
+    assert len(kd.ik_analytic(tilted, kd.fk(tilted, [0.3, 0.4])[:3, 3])) == 2
+
+
+def test_pose_target_messages_shared_with_ik():
+    """The same bad pose gets the same words from both solvers."""
+    robot = kd.models.load("puma560")
+    X = kd.fk(robot, np.zeros(6))
+    bottom, skew, nan = X.copy(), X.copy(), X.copy()
+    bottom[3, 0] = 0.5
+    skew[:3, :3] *= 1.1
+    nan[2, 3] = np.nan
+    for bad in (bottom, skew, nan):
+        with pytest.raises(kd.ShapeError) as a:
+            kd.ik_analytic(robot, bad)
+        with pytest.raises(kd.ShapeError) as b:
+            kd.ik(robot, bad)
+        assert str(a.value) == str(b.value)
+    with pytest.raises(kd.ShapeError, match=r"last row \[0.5, 0.0, 0.0, 1.0\], not"):
+        kd.ik_analytic(robot, bottom)
+    with pytest.raises(kd.ShapeError, match=r"not orthonormal with det \+1"):
+        kd.ik_analytic(robot, skew)

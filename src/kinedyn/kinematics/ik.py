@@ -25,11 +25,18 @@ from typing import Any
 
 import numpy as np
 
-from kinedyn._validate import joint_array, not_finite
+from kinedyn._validate import (
+    joint_array,
+    not_finite,
+    pose_target_error,
+    positive_number,
+    whole_number,
+)
 from kinedyn.compiled import compiled
 from kinedyn.errors import ShapeError
 from kinedyn.kinematics import _ik_kernels as K
 from kinedyn.kinematics._kernels import all_finite
+from kinedyn.kinematics._structure import is_planar_xy, require_planar_xy
 
 __all__ = ["ik", "IKResult"]
 
@@ -79,18 +86,7 @@ def _setup(robot):
         mid = np.where(fl & fh, 0.5 * (np.where(fl, lo, 0.0) + np.where(fh, hi, 0.0)), 0.0)
         mid = np.where(fl & ~fh, np.maximum(np.where(fl, lo, 0.0), 0.0), mid)
         mid = np.where(~fl & fh, np.minimum(np.where(fh, hi, 0.0), 0.0), mid)
-        # Planar targets (x, y) need every joint axis along base z and every joint motion in
-        # the base x-y plane: revolute axes parallel to z, prismatic axes perpendicular to it.
-        X = np.eye(4)
-        planar = True
-        for j in robot.joints:
-            X = X @ j.origin
-            a = X[:3, :3] @ j.axis
-            if j.kind == "revolute":
-                planar &= bool(np.linalg.norm(np.cross(a, [0.0, 0.0, 1.0])) < 1e-9)
-            else:
-                planar &= bool(abs(a[2]) < 1e-9)
-        s = (c, lo, hi, mid, planar)
+        s = (c, lo, hi, mid, is_planar_xy(robot))
         robot._cache["ik"] = s
     return s
 
@@ -107,15 +103,9 @@ def _pack_targets(target, position_only: bool, planar: bool, robot):
         batch = t.shape[:-2]
         flat = np.ascontiguousarray(t).reshape(-1, 4, 4)
         T = np.empty((flat.shape[0], 12))
-        bad = K.pack_poses(flat, T)
-        if bad >= 0:
-            if not np.all(np.isfinite(flat[bad, 3])):
-                raise not_finite("target", t)
-            raise ShapeError("target", "a rigid pose with last row [0, 0, 0, 1]", t.shape,
-                             f"last row {flat[bad, 3].tolist()}")
+        if K.pack_poses(flat, T) >= 0:
+            raise _bad_pose(t, position_only)
         mode = K.POSITION if position_only else K.POSE
-        if position_only:
-            T[:, :9] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     elif t.ndim >= 1 and t.shape[-1] in (2, 3):
         batch = t.shape[:-1]
         flat = t.reshape(-1, t.shape[-1])
@@ -124,21 +114,23 @@ def _pack_targets(target, position_only: bool, planar: bool, robot):
         T[:, 9:9 + t.shape[-1]] = flat
         mode = K.POSITION if t.shape[-1] == 3 else K.PLANAR
         if mode == K.PLANAR and not planar:
-            raise ShapeError("target", "(..., 4, 4) or (..., 3)", t.shape,
-                             f"a 2-D target (x, y) needs a planar arm moving in the base x-y "
-                             f"plane, and {robot.name!r} is not one")
+            require_planar_xy(robot, t.shape, "(..., 4, 4) or (..., 3)")
     else:
         raise ShapeError("target", "(..., 4, 4) pose, (..., 3) position or (..., 2) planar "
                          "position", t.shape)
-    bad = K.check_targets(T, mode, RIGID_TOL)
-    if bad >= 0:
-        row = T[bad]
-        if not np.all(np.isfinite(row)):
-            raise not_finite("target", t)
-        raise ShapeError("target", "a rigid pose (orthonormal rotation, det +1)", t.shape,
-                         f"target {np.unravel_index(bad, batch) if batch else ()} has a "
-                         f"rotation that is not orthonormal within {RIGID_TOL}")
+    if K.check_targets(T, mode, RIGID_TOL) >= 0:
+        raise _bad_pose(t, position_only) if t.shape[-2:] == (4, 4) else not_finite("target", t)
+    if mode == K.POSITION and t.shape[-1] == 4:
+        # The orientation is ignored (after the check: NaN in it is still an error).
+        T[:, :9] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     return T, mode, batch
+
+
+def _bad_pose(t, position_only: bool) -> ShapeError:
+    """The error for a batch of poses in which the kernels found a bad one (worded once,
+    by :func:`kinedyn._validate.pose_target_error`, as :func:`ik_analytic` does)."""
+    err = pose_target_error(t, "target", RIGID_TOL, rigid=not position_only)
+    return err if err is not None else ShapeError("target", "a rigid pose", t.shape)
 
 
 _P_DEFAULT = np.zeros(K.NP)
@@ -159,8 +151,9 @@ def ik(robot, target, q0=None, *, position_only: bool = False, tol: float = 1e-9
             (0 for a joint without limits). Random restarts follow if it fails.
         position_only: ignore the orientation of a pose target.
         tol: success threshold on the position error [m] and on the rotation angle [rad].
-        max_iter: iterations per attempt (an attempt also ends early when it stalls).
-        restarts: random restarts after the first attempt (uniform within the limits, or
+        max_iter: iterations per attempt, ``>= 0`` (an attempt also ends early when it
+            stalls).
+        restarts: random restarts after the first attempt, ``>= 0`` (uniform within the limits, or
             ``[-pi, pi]`` for a revolute joint without limits).
         respect_limits: project every iterate onto the joint limits, so that ``q`` is always
             within them. Revolute joints without limits are wrapped into ``[-pi, pi)``.
@@ -174,7 +167,9 @@ def ik(robot, target, q0=None, *, position_only: bool = False, tol: float = 1e-9
 
     Raises:
         ShapeError: a target of the wrong shape, not finite, or not a rigid pose; a ``q0``
-            of the wrong shape.
+            of the wrong shape or not finite; ``tol`` not a positive finite number,
+            ``max_iter`` or ``restarts`` not a non-negative int, ``seed`` not an int or None
+            (the message names the argument).
 
     >>> import kinedyn as kd
     >>> arm = kd.models.planar2r()
@@ -199,15 +194,17 @@ def ik(robot, target, q0=None, *, position_only: bool = False, tol: float = 1e-9
                 try:
                     q0 = np.broadcast_to(q0, batch + (n,))
                 except ValueError:
-                    raise ShapeError("q0", f"(n,) or {batch + (n,)}", q0.shape) from None
+                    raise ShapeError("q0", _q0_shapes(n, batch), q0.shape) from None
             Q0 = q0.reshape(B, n)
-    if not (tol > 0.0):
-        raise ShapeError("tol", "a positive number", None, f"tol must be > 0, given {tol!r}")
+    tol = positive_number(tol, "tol")
+    max_iter = whole_number(max_iter, "max_iter")
+    restarts = whole_number(restarts, "restarts")
+    seed = whole_number(seed, "seed", none=True, minimum=None)
     P = _P_DEFAULT.copy()
     P[K.P_TOL] = tol
-    P[K.P_MAX_ITER] = max(int(max_iter), 0)
-    P[K.P_RESTARTS] = max(int(restarts), 0)
-    P[K.P_SEED] = 0 if seed is None else int(seed) % 4294967296
+    P[K.P_MAX_ITER] = max_iter
+    P[K.P_RESTARTS] = restarts
+    P[K.P_SEED] = 0 if seed is None else seed % 4294967296
     P[K.P_LIMITS] = 1.0 if respect_limits else 0.0
     if not batch:
         q = np.empty(n)
@@ -230,6 +227,14 @@ def ik(robot, target, q0=None, *, position_only: bool = False, tol: float = 1e-9
     return IKResult(q.reshape(batch + (n,)), ok.reshape(shape), it.reshape(shape),
                     np.hypot(pe, ae).reshape(shape), msg.reshape(shape), pe.reshape(shape),
                     ae.reshape(shape), at.reshape(shape))
+
+
+def _q0_shapes(n: int, batch: tuple) -> str:
+    """The shapes ``q0`` may have, in words, for targets of batch shape ``batch``."""
+    if not batch:
+        return f"({n},) (a single target takes a single start)"
+    return (f"({n},) or the targets' batch shape + ({n},), that is {batch + (n,)} "
+            f"(or broadcastable to it)")
 
 
 def _message(robot, ok, it, at, pe, ae, q, mode, tol) -> str:

@@ -7,8 +7,9 @@ nearest point is within ``1e-9 * (1 + size)`` m of each (size: the robot's exten
 All joints must be revolute. Recognised, in this order:
 
 ``planar2r``  two parallel axes (SPEC.md's arm): both elbow branches, one when stretched or
-              folded. Targets: a pose, a position ``(3,)`` or, for an arm in the base x-y
-              plane, ``(2,)``.
+              folded (equal links folded onto the first axis, where every ``q1`` works: one
+              representative, ``q1 = 0``). Targets: a pose, a position ``(3,)`` or, for an
+              arm in the base x-y plane, ``(2,)``.
 ``planar3r``  three parallel axes: a pose target (position and orientation in the plane),
               both branches.
 ``spherical`` six axes, the last three meeting in a wrist centre, axes 2 and 3 parallel and
@@ -28,14 +29,18 @@ from math import acos, atan2, hypot, sqrt
 
 import numpy as np
 
-from kinedyn.errors import ModelError, ShapeError, UnreachableError
+from kinedyn._validate import check_pose_target, not_finite
+from kinedyn.errors import JointLimitError, ModelError, ShapeError, UnreachableError
+from kinedyn.kinematics._structure import require_planar_xy
 from kinedyn.kinematics.forward import fk, link_poses
+from kinedyn.spatial import log_so3, pose_error, rot_axis
 
 __all__ = ["ik_analytic"]
 
 PARALLEL_TOL = 1e-9
 MEET_TOL = 1e-9
 ACCEPT_TOL = 1e-9     # [m] and [rad]: a solution must reproduce the target this well
+RIGID_TOL = 1e-6      # how far from orthonormal a target rotation may be [-] (as kd.ik)
 REACH_TOL = 1e-10     # [m]: a target this close outside the workspace counts as on it
 DUPLICATE_TOL = 1e-7  # [rad]: solutions closer than this are one solution
 
@@ -46,27 +51,23 @@ def _unit(v):
     return v / np.linalg.norm(v)
 
 
-def _rot(k, th):
-    """Rotation (3, 3) by ``th`` about the unit vector ``k``."""
-    c, s = np.cos(th), np.sin(th)
-    x, y, z = k
-    v = 1.0 - c
-    return np.array([[c + x * x * v, x * y * v - z * s, x * z * v + y * s],
-                     [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
-                     [z * x * v - y * s, z * y * v + x * s, c + z * z * v]])
+def _cross(a, b):
+    """``a x b`` of two 3-vectors (np.cross handles batches and is ~10x slower for one)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 def _angle_of(k, M):
-    """The angle of the rotation ``M`` about the unit axis ``k`` (``M = Rot(k, angle)``)."""
-    vee = 0.5 * np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
-    return atan2(float(k @ vee), 0.5 * (np.trace(M) - 1.0))
+    """The angle [rad] in ``[-pi, pi]`` of the rotation ``M`` about the unit axis ``k``
+    (``M = Rot(k, angle)``): the rotation vector's component along ``k``."""
+    return float(k @ log_so3(M))
 
 
 def _angle_between(k, u, v):
     """Sub-problem 1: the angle about ``k`` that turns ``u`` towards ``v`` (0 when either is
     along ``k``, where every angle does)."""
     up, vp = u - (k @ u) * k, v - (k @ v) * k
-    return atan2(float(k @ np.cross(up, vp)), float(up @ vp))
+    return atan2(float(k @ _cross(up, vp)), float(up @ vp))
 
 
 def _dot_after_rotation(k, u, w, h):
@@ -77,7 +78,7 @@ def _dot_after_rotation(k, u, w, h):
     """
     ku, kw = k @ u, k @ w
     A = float(w @ u - ku * kw)
-    B = float(w @ np.cross(k, u))
+    B = float(w @ _cross(k, u))
     C = float(h - ku * kw)
     R = hypot(A, B)
     if abs(C) > R:
@@ -92,7 +93,7 @@ def _dot_after_rotation(k, u, w, h):
     return ([phi + d, phi - d] if d > 0.0 else [phi]), 0.0
 
 
-def _pair(o1, n1, o2, n2, P0, t):
+def _pair(o1, n1, o2, n2, P0, t, free=0.0):
     """The planar two-link triangle: angles ``(qa, qb)`` of two parallel axes (lines
     ``o1 + s n1``, ``o2 + s n2``, ``n2 = +-n1``) that carry the point ``P0`` (where it is with
     both angles 0) to ``t``.
@@ -104,6 +105,9 @@ def _pair(o1, n1, o2, n2, P0, t):
         cos(phi) = (|t|^2 - l1^2 - l2^2) / (2 l1 l2),   qb = s (phi + alpha - beta)
         qa = atan2(t) - atan2(a + Rot(s qb) b)
 
+    With equal link lengths and ``t`` on the first axis (the arm folded onto it) every
+    ``qa`` is a solution: the one representative ``qa = free`` is returned.
+
     Returns (solutions, gap): gap [m] the distance from ``t`` to the reachable annulus (in
     the plane) and the plane's offset (out of it) when there is no solution.
     """
@@ -114,8 +118,8 @@ def _pair(o1, n1, o2, n2, P0, t):
     if np.linalg.norm(a3p) > 1e-12:
         e1 = _unit(a3p)
     else:
-        e1 = _unit(np.cross(n1, [1.0, 0.0, 0.0] if abs(n1[0]) < 0.9 else [0.0, 1.0, 0.0]))
-    e2 = np.cross(n1, e1)
+        e1 = _unit(_cross(n1, [1.0, 0.0, 0.0] if abs(n1[0]) < 0.9 else [0.0, 1.0, 0.0]))
+    e2 = _cross(n1, e1)
     ax, ay = float(a3 @ e1), float(a3 @ e2)
     bx, by = float(b3 @ e1), float(b3 @ e2)
     tx, ty = float(t3 @ e1), float(t3 @ e2)
@@ -132,6 +136,10 @@ def _pair(o1, n1, o2, n2, P0, t):
         gap = abs(l1 - l2) - r
     if hypot(gap, off) > REACH_TOL * max(1.0, l1 + l2):
         return [], hypot(max(gap, 0.0), off)
+    if r <= REACH_TOL * max(1.0, l1 + l2):
+        # Folded onto the first axis: qa is free (atan2 of the round-off would pick two
+        # arbitrary values); the elbow is the half turn that folds b back onto a.
+        return [(float(free), s * (np.pi + alpha - beta))], 0.0
     phi = acos(max(-1.0, min(1.0, c)))
     out = []
     for ph in ((phi, -phi) if phi > 0.0 else (phi,)):
@@ -142,13 +150,17 @@ def _pair(o1, n1, o2, n2, P0, t):
     return out, 0.0
 
 
-def _joint_X(joint, q):
-    """``origin @ exp([S] q)`` (4, 4) of a revolute joint (numpy)."""
-    R = _rot(joint.axis, q)
-    E = np.eye(4)
-    E[:3, :3] = R
-    E[:3, 3] = joint.point - R @ joint.point
-    return joint.origin @ E
+def _chain_X(joints, qs):
+    """The product of ``origin @ exp([S] q)`` (4, 4) over consecutive revolute ``joints``
+    at the angles ``qs`` (their rotations in one call)."""
+    Rs = rot_axis(np.stack([j.axis for j in joints]), np.asarray(qs, dtype=float))
+    X = np.eye(4)
+    for j, R in zip(joints, Rs):
+        E = np.eye(4)
+        E[:3, :3] = R
+        E[:3, 3] = j.point - R @ j.point
+        X = X @ j.origin @ E
+    return X
 
 
 # -- structure -----------------------------------------------------------------------------
@@ -239,23 +251,13 @@ def _target(robot, kind, target, s):
         raise ShapeError("target", "(4, 4)", None, f"not a numeric array: {target!r:.80}") \
             from None
     if t.shape == (4, 4):
-        if not np.all(np.isfinite(t)):
-            raise ShapeError("target", "finite values", t.shape, "the target pose has NaN or inf")
-        R = t[:3, :3]
-        if (np.max(np.abs(R.T @ R - np.eye(3))) > 1e-6 or abs(np.linalg.det(R) - 1.0) > 1e-6
-                or np.any(t[3] != (0.0, 0.0, 0.0, 1.0))):
-            raise ShapeError("target", "a rigid pose (orthonormal rotation, det +1, last row "
-                             "[0, 0, 0, 1])", t.shape, "the target is not a rigid pose")
+        check_pose_target(t, "target", RIGID_TOL)
         return t, t[:3, 3].copy()
     if kind == "planar2r" and t.shape in ((2,), (3,)):
         if not np.all(np.isfinite(t)):
-            raise ShapeError("target", "finite values", t.shape, "the target has NaN or inf")
+            raise not_finite("target", t)
         if t.shape == (2,):
-            d = s["d"]
-            if np.linalg.norm(np.cross(d[0], [0.0, 0.0, 1.0])) > PARALLEL_TOL:
-                raise ShapeError("target", "(3,) or (4, 4)", t.shape,
-                                 f"a 2-D target needs an arm moving in the base x-y plane, "
-                                 f"and {robot.name!r} does not")
+            require_planar_xy(robot, t.shape, "(3,) or (4, 4)")
             z = float(fk(robot, np.zeros(robot.n))[2, 3])
             t = np.array([t[0], t[1], z])
         return None, t
@@ -264,10 +266,15 @@ def _target(robot, kind, target, s):
                      "ik_analytic solves one target at a time" if t.ndim > 2 else "")
 
 
+def _free_first(robot):
+    """The representative of a free first joint: 0, or the nearest value within its limits."""
+    return float(min(max(0.0, robot.lower[0]), robot.upper[0]))
+
+
 def _solve_planar2r(robot, s, X_t, p_t):
     d, p = s["d"], s["p"]
     P0 = fk(robot, np.zeros(2))[:3, 3]
-    sols, gap = _pair(p[0], d[0], p[1], d[1], P0, p_t)
+    sols, gap = _pair(p[0], d[0], p[1], d[1], P0, p_t, _free_first(robot))
     if not sols:
         raise UnreachableError(f"unreachable target: {p_t.round(6).tolist()} is outside the "
                                f"workspace of {robot.name!r} ({gap:.3g} m away)", gap, p_t)
@@ -279,7 +286,7 @@ def _solve_planar3r(robot, s, X_t, p_t):
     X_B3 = X_t @ np.linalg.inv(robot.tool)
     P_t = (X_B3 @ s["P_tip"])[:3]       # the third axis, where the target puts it
     P0 = p[2]                           # ... and where it is at q = 0
-    sols, gap = _pair(p[0], d[0], p[1], d[1], P0, P_t)
+    sols, gap = _pair(p[0], d[0], p[1], d[1], P0, P_t, _free_first(robot))
     if not sols:
         raise UnreachableError(f"unreachable target: the pose puts the third joint at "
                                f"{P_t.round(6).tolist()}, outside the reach of the first two "
@@ -343,19 +350,20 @@ def _three_axes(k1, k2, k3, Rd):
     a1, a2 = float(k1 @ t), float(k2 @ k3)
     den = 1.0 - rho * rho
     al, be = (a1 - rho * a2) / den, (a2 - rho * a1) / den
-    cr = np.cross(k1, k2)
+    cr = _cross(k1, k2)
     g2 = (1.0 - al * al - be * be - 2.0 * al * be * rho) / float(cr @ cr)
     if g2 < -1e-10:
         return []
     g = sqrt(max(g2, 0.0))
-    out = []
+    ab = []
     for gg in ((g, -g) if g > 1e-9 else (0.0,)):
         c = al * k1 + be * k2 + gg * cr
-        b = _angle_between(k2, k3, c)
-        a = _angle_between(k1, c, t)
-        M = (_rot(k1, a) @ _rot(k2, b)).T @ Rd
-        out.append((a, b, _angle_of(k3, M)))
-    return out
+        ab.append((_angle_between(k1, c, t), _angle_between(k2, k3, c)))
+    # Both branches at once: Rot(k1, a), Rot(k2, b) of each, then c off what is left.
+    R = rot_axis(np.stack([k1, k2] * len(ab)), np.array(ab).ravel()).reshape(len(ab), 2, 3, 3)
+    M = np.swapaxes(R[:, 0] @ R[:, 1], -1, -2) @ Rd
+    cs = log_so3(M) @ k3
+    return [(a, b, float(c)) for (a, b), c in zip(ab, cs)]
 
 
 def _solve_ur(robot, s, X_t, p_t):
@@ -374,8 +382,8 @@ def _solve_ur(robot, s, X_t, p_t):
             gaps.append(0.0)
             continue
         for q5 in q5s:
-            q6 = _angle_between(k6, Rd.T @ nrm, _rot(k5, -q5) @ nrm)
-            X_B3 = X_B6 @ np.linalg.inv(_joint_X(J[4], q5) @ _joint_X(J[5], q6))
+            q6 = _angle_between(k6, Rd.T @ nrm, rot_axis(k5, -q5) @ nrm)
+            X_B3 = X_B6 @ np.linalg.inv(_chain_X(J[4:6], (q5, q6)))
             o4_t = (X_B3 @ np.append(J[3].point, 1.0))[:3]    # axis 4, where it must be
             o4_0 = p[3]                                       # ... and where it is now
             sols, gap = _pair(p[1], d[1], p[2], d[2], o4_0, o4_t)
@@ -401,37 +409,42 @@ def _wrap(q):
     return (q + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def _error(robot, q, X_t, p_t):
-    """(position error [m], angle [rad]) of ``q``; the angle is 0 for a position target."""
-    X = fk(robot, q)
-    pe = float(np.linalg.norm(X[:3, 3] - p_t))
+def _task_error(robot, Q, X_t, p_t):
+    """The error ``(k, 6)`` ``[p_t - p; log(R_t R^T)]`` of the configurations ``Q`` (k, n),
+    or ``(k, 3)`` (position only) when there is no target pose."""
+    # One fk call per row: a handful of rows is cheaper on the single-configuration path
+    # than on the parallel batched one; the rotation logs are then taken in one call.
+    X = np.stack([fk(robot, q) for q in Q])
     if X_t is None:
-        return pe, 0.0
-    M = X_t[:3, :3] @ X[:3, :3].T
-    vee = 0.5 * np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
-    return pe, atan2(float(np.linalg.norm(vee)), 0.5 * (np.trace(M) - 1.0))
+        return p_t - X[:, :3, 3]
+    return pose_error(X, X_t)
 
 
-def _polish(robot, q, X_t, p_t):
-    """Two Gauss-Newton steps from a closed-form solution (it is exact up to the round-off
-    of the trigonometry; near a stretched elbow that round-off is amplified)."""
+def _errors(robot, Q, X_t, p_t):
+    """(position errors [m], angles [rad]) ``(k,)`` of ``Q`` (k, n); angles 0 for a position
+    target."""
+    e = _task_error(robot, Q, X_t, p_t)
+    ae = np.linalg.norm(e[:, 3:], axis=-1) if X_t is not None else np.zeros(len(Q))
+    return np.linalg.norm(e[:, :3], axis=-1), ae
+
+
+def _polish(robot, Q, X_t, p_t):
+    """Two Gauss-Newton steps from each closed-form solution (rows of ``Q`` (k, n)): they are
+    exact up to the round-off of the trigonometry, which a stretched elbow amplifies. All
+    rows at once, so the error (its rotation logs) is one call per step."""
     from kinedyn.kinematics.forward import jacobian
 
+    Q = Q.copy()
+    live = np.ones(len(Q), dtype=bool)
     for _ in range(2):
-        X = fk(robot, q)
-        Jw = jacobian(robot, q)
-        e = np.empty(6)
-        e[:3] = p_t - X[:3, 3]
-        if X_t is None:
-            Jw, e = Jw[:3], e[:3]
-        else:
-            M = X_t[:3, :3] @ X[:3, :3].T
-            e[3:] = 0.5 * np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
-        step = np.linalg.lstsq(Jw, e, rcond=1e-10)[0]
-        if np.max(np.abs(step)) > 1e-6:  # not a tiny correction: leave the solution alone
-            break
-        q = q + step
-    return q
+        e = _task_error(robot, Q, X_t, p_t)
+        for i in np.flatnonzero(live):
+            step = np.linalg.lstsq(jacobian(robot, Q[i])[:e.shape[1]], e[i], rcond=1e-10)[0]
+            if np.max(np.abs(step)) > 1e-6:  # not a tiny correction: leave the row alone
+                live[i] = False
+            else:
+                Q[i] += step
+    return Q
 
 
 def ik_analytic(robot, target, *, respect_limits: bool = True) -> np.ndarray:
@@ -443,20 +456,29 @@ def ik_analytic(robot, target, *, respect_limits: bool = True) -> np.ndarray:
         target: a pose ``X_BE`` ``(4, 4)``; for a planar 2R arm also a position ``(3,)`` or
             ``(2,)`` (base x-y plane) [m]. One target per call.
         respect_limits: wrap each angle into the joint's limits by whole turns where that is
-            possible and drop the solutions that cannot be (then the result may be empty,
-            ``(0, n)``). False: every solution, angles wrapped into ``[-pi, pi)``.
+            possible and drop the solutions that cannot be; when none is left,
+            :class:`~kinedyn.JointLimitError` is raised (the result is never empty). False:
+            every solution, angles wrapped into ``[-pi, pi)``.
 
     Returns:
-        ``(k, n)`` [rad], ``k <= 2`` (planar) or ``<= 8`` (six axes), each row reproducing
-        the target under :func:`~kinedyn.fk` to ``1e-9`` (in practice ~1e-15). Rows closer
-        than ``1e-7`` rad are merged, so a stretched or folded planar arm has one solution.
+        ``(k, n)`` [rad], ``1 <= k <= 2`` (planar) or ``<= 8`` (six axes), each row
+        reproducing the target under :func:`~kinedyn.fk` to ``1e-9`` (in practice ~1e-15).
+        Rows closer than ``1e-7`` rad are merged, so a stretched or folded planar arm has one
+        solution. Infinitely many solutions (a planar arm with equal first two links folded
+        onto its first axis, e.g. a 2R arm with ``l1 == l2`` at target ``(0, 0)``, where
+        every ``q1`` works): one representative is returned, ``q1 = 0`` (or the value
+        within ``q1``'s limits nearest 0) with the elbow folded (``q2 = -pi``).
 
     Raises:
         ModelError: the robot has no closed form here (the message says why).
         UnreachableError: the target is outside the workspace; ``.distance`` [m] is the
             distance of the target (planar arms) or of the wrist point (six-axis arms) to
             its reachable set.
-        ShapeError: a target of the wrong shape, with NaN, or not a rigid pose.
+        JointLimitError: ``respect_limits`` and every solution violates the joint limits;
+            it names the first joint at fault (``.joint``, ``.value``, ``.lower``,
+            ``.upper``) of the solution nearest to the limits, and the message how many
+            solutions there were.
+        ShapeError: a target of the wrong shape, not finite, or not a rigid pose.
 
     >>> import kinedyn as kd
     >>> arm = kd.models.planar2r()
@@ -469,11 +491,12 @@ def ik_analytic(robot, target, *, respect_limits: bool = True) -> np.ndarray:
     raw = _SOLVERS[s["kind"]](robot, s, X_t, p_t)
     tol = ACCEPT_TOL * max(1.0, s["size"])
     lo, hi = robot.lower, robot.upper
+    Q = _polish(robot, _wrap(np.array(raw, dtype=float).reshape(len(raw), robot.n)), X_t,
+                p_t)
+    pe, ae = _errors(robot, Q, X_t, p_t)
     sols = []
-    for q in raw:
-        q = _polish(robot, _wrap(np.asarray(q, dtype=float)), X_t, p_t)
-        pe, ae = _error(robot, q, X_t, p_t)
-        if pe > tol or ae > ACCEPT_TOL:
+    for q, p_err, a_err in zip(Q, pe, ae):
+        if p_err > tol or a_err > ACCEPT_TOL:
             continue
         q = _wrap(q)
         if any(np.max(np.abs(_wrap(q - r))) < DUPLICATE_TOL for r in sols):
@@ -484,14 +507,49 @@ def ik_analytic(robot, target, *, respect_limits: bool = True) -> np.ndarray:
                                "(no closed-form candidate reproduces it: the orientation cannot "
                                "be reached)", 0.0, target)
     if respect_limits:
-        kept = []
+        kept, outside = [], []
         for q in sols:
-            for k in range(robot.n):
-                if q[k] < lo[k]:
-                    q[k] += 2.0 * np.pi * np.ceil((lo[k] - q[k]) / (2.0 * np.pi))
-                elif q[k] > hi[k]:
-                    q[k] -= 2.0 * np.pi * np.ceil((q[k] - hi[k]) / (2.0 * np.pi))
-            if np.all(q >= lo) and np.all(q <= hi):
+            over = _into_limits(q, lo, hi)
+            if np.any(over > 0.0):
+                outside.append((float(np.sum(over)), q, over))
+            else:
                 kept.append(q)
+        if not kept:
+            raise _limit_error(robot, outside)
         sols = kept
     return np.array(sols, dtype=float).reshape(len(sols), robot.n)
+
+
+def _into_limits(q, lo, hi):
+    """Shift each angle of ``q`` (in place) by whole turns into ``[lo, hi]`` where possible,
+    else to the turn nearest the interval; returns how far each one stays outside [rad]."""
+    turn = 2.0 * np.pi
+    over = np.zeros(len(q))
+    for k in range(len(q)):
+        if q[k] < lo[k]:
+            q[k] += turn * np.ceil((lo[k] - q[k]) / turn)
+        elif q[k] > hi[k]:
+            q[k] -= turn * np.ceil((q[k] - hi[k]) / turn)
+        # Still outside: no turn fits the interval; take the turn nearer to it.
+        if q[k] > hi[k] and lo[k] - (q[k] - turn) < q[k] - hi[k]:
+            q[k] -= turn
+        elif q[k] < lo[k] and (q[k] + turn) - hi[k] < lo[k] - q[k]:
+            q[k] += turn
+        over[k] = max(lo[k] - q[k], q[k] - hi[k], 0.0)
+    return over
+
+
+def _limit_error(robot, outside) -> JointLimitError:
+    """Every solution is outside the limits: name the first joint at fault in the solution
+    that is the least outside them (the sum of the excesses)."""
+    _, q, over = min(outside, key=lambda o: o[0])
+    k = int(np.argmax(over > 0.0))
+    j = robot.joints[k]
+    lo, hi = robot.lower[k], robot.upper[k]
+    which = (f"all {len(outside)} closed-form solutions violate joint limits; the nearest"
+             if len(outside) > 1 else "the only closed-form solution violates joint limits; it")
+    return JointLimitError(
+        j.name, q[k], lo, hi,
+        message=f"{which} violates joint {j.name!r} (value {q[k]:.6g} outside "
+                f"[{lo:.6g}, {hi:.6g}]); pass respect_limits=False to get "
+                f"{'them all' if len(outside) > 1 else 'it'}")
