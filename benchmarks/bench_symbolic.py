@@ -9,6 +9,11 @@
 - ``to_numeric``: generation time, and for n <= 3 the generated numba kernels per call and
   batched against kinedyn's numeric algorithms (``kd.mass_matrix``, ``kd.coriolis_matrix``,
   ``kd.gravity_vector``). ``ratio`` is generated / numeric (below 1: generated is faster).
+- The common-subexpression form (``dyn.cse()``: M, C, g as shared subexpressions
+  ``x_k``) for puma560, ur5 and panda: build time, number of subexpressions, its
+  ``count_ops`` against the expanded M + C + g, and what ``latex()``/``text()`` print with it
+  (their default for n > 3): size in characters and time (first call, cse included). The
+  full-matrix LaTeX is the anchor for puma560 and ur5 (panda's is 9 MB and 18 s: skipped).
 - symengine against sympy on the engine's core operation (expanding products of normal-form
   polynomials, taken from puma560's mass matrix).
 
@@ -94,6 +99,44 @@ def evaluation_rows(dyns, quick: bool) -> list[dict]:
     return rows
 
 
+CSE_ROBOTS = ("puma560", "ur5", "panda")
+FULL_LATEX_ANCHOR = ("puma560", "ur5")
+
+
+def cse_rows(dyns) -> list[dict]:
+    rows = []
+    for name in CSE_ROBOTS:
+        if name not in dyns:
+            continue
+        _, dyn, _ = dyns[name]
+        t0 = time.perf_counter()
+        tex = dyn.latex()  # builds (and caches) the cse form first
+        t_tex = time.perf_counter() - t0
+        form = dyn.cse()
+        t0 = time.perf_counter()
+        txt = dyn.text()
+        t_txt = time.perf_counter() - t0
+        ops = dyn.count_ops()
+        rows.append(_r(name, "cse form build (M, C, g)", form.seconds, "s"))
+        rows.append(_r(name, "cse form subexpressions", len(form.replacements), "count"))
+        rows.append(_r(name, "cse form count_ops", form.count_ops(), "ops",
+                       anchor="expanded M + C + g", anchor_value=ops["M"] + ops["C"] + ops["g"]))
+        if name in FULL_LATEX_ANCHOR:
+            t0 = time.perf_counter()
+            full = dyn.latex(cse=False)
+            t_full = time.perf_counter() - t0
+            rows.append(_r(name, "latex() size (cse form)", len(tex), "chars",
+                           anchor="latex(cse=False)", anchor_value=len(full)))
+            rows.append(_r(name, "latex() time (cse form, first call)", t_tex, "s",
+                           anchor="latex(cse=False)", anchor_value=t_full))
+        else:
+            rows.append(_r(name, "latex() size (cse form)", len(tex), "chars"))
+            rows.append(_r(name, "latex() time (cse form, first call)", t_tex, "s"))
+        rows.append(_r(name, "text() size (cse form)", len(txt), "chars"))
+        rows.append(_r(name, "text() time (cse form cached)", t_txt, "s"))
+    return rows
+
+
 def engine_rows(dyn) -> list[dict]:
     """symengine vs sympy expanding products of normal-form polynomials (puma560's M)."""
     import symengine as se
@@ -123,6 +166,7 @@ def engine_rows(dyn) -> list[dict]:
 def run(quick: bool = False) -> list[dict]:
     rows, dyns = derivation_rows(ROBOTS[:3] if quick else ROBOTS)
     rows += evaluation_rows(dyns, quick)
+    rows += cse_rows(dyns)
     rows += engine_rows(dyns["puma560"][1])
     return rows
 

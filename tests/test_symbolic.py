@@ -309,6 +309,138 @@ def test_latex_big_robot_entrywise(derived):
     assert "M_{11} &=" in tex and "g_{2} &=" in tex and r"\begin{bmatrix}" not in tex
 
 
+# -- common-subexpression form -----------------------------------------------------------------
+def _evaluate_form(form, dyn, q, qd):
+    """The form's M, C, g at one state, evaluating the replacements in order (floats)."""
+    vals = {s: sp.Float(v) for s, v in zip(dyn.q + dyn.qd, list(q) + list(qd))}
+    for x, e in form.replacements:
+        vals[x] = sp.Float(complex(e.xreplace(vals)).real)
+    return {k: np.array(A.xreplace(vals), dtype=float) for k, A in form.matrices().items()}
+
+
+def _planar_symbolic(n):
+    syms = lambda name: sp.symbols(f"{name}1:{n + 1}", positive=True)  # noqa: E731
+    arr = lambda rows: np.array(rows, dtype=object)  # noqa: E731
+    rows = [DHRow(a=l, mass=m, com=arr([c - l, 0, 0]),
+                  inertia=arr([[0, 0, 0], [0, I, 0], [0, 0, I]]))
+            for l, c, m, I in zip(syms("l"), syms("lc"), syms("m"), syms("I"))]
+    return kd.Robot.from_dh(rows, name=f"planar{n}r_sym",
+                            gravity=arr([0, -sp.Symbol("g0", positive=True), 0]))
+
+
+def test_cse_form_equals_the_matrices_numerically_puma560(derived):
+    robot, dyn, _ = derived("puma560")
+    form = dyn.cse()
+    assert form.which == ("M", "C", "g")
+    assert [str(x) for x in form.symbols[:3]] == ["x_0", "x_1", "x_2"]
+    args = list(dyn.q) + list(dyn.qd)
+    full = {k: sp.lambdify(args, getattr(dyn, k), "numpy") for k in ("M", "C", "g")}
+    back = {k: sp.lambdify(args, form.substitute(A), "numpy")
+            for k, A in form.matrices().items()}
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q, qd = rng.uniform(-3, 3, robot.n), rng.uniform(-2, 2, robot.n)
+        got = _evaluate_form(form, dyn, q, qd)
+        for k in ("M", "C", "g"):
+            ref = np.array(full[k](*q, *qd), float)
+            np.testing.assert_allclose(got[k], ref, rtol=0, atol=1e-10, err_msg=k)
+            np.testing.assert_allclose(np.array(back[k](*q, *qd), float), ref, rtol=0,
+                                       atol=1e-10, err_msg=k)
+        np.testing.assert_allclose(got["M"], kd.mass_matrix(robot, q), atol=1e-10)
+        np.testing.assert_allclose(got["C"], kd.coriolis_matrix(robot, q, qd), atol=1e-10)
+        np.testing.assert_allclose(got["g"].ravel(), kd.gravity_vector(robot, q), atol=1e-10)
+    # small: a fraction of the expanded matrices
+    ops = dyn.count_ops()
+    assert form.count_ops() < (ops["M"] + ops["C"] + ops["g"]) / 4, (form.count_ops(), ops)
+
+
+@pytest.mark.parametrize("n", [3, 4], ids=["planar3r", "planar4r"])
+def test_cse_form_substituted_back_is_exact(n):
+    """planar3r: C cse'd as it is; planar4r: C as Christoffel sums over dM/dq."""
+    dyn = symbolic.derive(_planar_symbolic(n))
+    form = dyn.cse()
+    assert form.replacements
+    for k in ("M", "C", "g"):
+        A = getattr(form, k)
+        assert A.free_symbols & set(form.symbols), k  # written in the subexpressions
+        diff = sp.expand(sp.expand_trig(form.substitute(A) - getattr(dyn, k)))
+        assert diff == sp.zeros(*A.shape), k
+    assert form.M == form.M.T
+
+
+def test_cse_subsets_and_cache(derived):
+    _, dyn, _ = derived("puma560")
+    assert dyn.cse() is dyn.cse()
+    only_g = dyn.cse(which="g")
+    assert only_g.M is None and only_g.C is None and only_g.g.shape == (6, 1)
+    assert dyn.cse(which=("g", "M")) is dyn.cse(which=["M", "g"])
+    assert dyn.cse(which=("g", "M")).which == ("M", "g")
+    assert only_g.count_ops() < dyn.cse().count_ops()
+    assert "replacements=" in repr(only_g)
+
+
+def test_cse_which_errors(arm2):
+    with pytest.raises(kd.ModelError, match="unknown matrix 'K' in which"):
+        arm2.cse(which=("M", "K"))
+    with pytest.raises(kd.ModelError, match="unknown matrix 'Mg'"):
+        arm2.cse(which="Mg")
+    with pytest.raises(kd.ModelError, match="which is empty"):
+        arm2.cse(which=())
+    with pytest.raises(kd.ModelError, match="names a matrix twice"):
+        arm2.cse(which=("M", "M"))
+    with pytest.raises(kd.ModelError, match="must be a sequence"):
+        arm2.cse(which=3)
+    with pytest.raises(TypeError):
+        arm2.cse(("M",))  # keyword-only
+
+
+def test_latex_small_chains_print_full_matrices(arm2, derived):
+    tex = arm2.latex()
+    assert tex == arm2.latex(cse=False) and "x_{0}" not in tex
+    for piece in (r"\cos{\left(q_{1} + q_{2} \right)}", r"\begin{bmatrix}",
+                  r"K &= \tfrac{1}{2} \dot{q}^T M(q) \dot{q} = "):
+        assert piece in tex, piece
+    _, dyn3, _ = derived("planar3r")
+    assert dyn3.latex() == dyn3.latex(cse=False) and dyn3.text() == dyn3.text(cse=False)
+    forced = arm2.latex(cse=True)
+    assert "x_{0} &=" in forced and r"\begin{bmatrix}" in forced
+
+
+def test_latex_and_text_big_robot_use_cse(derived):
+    _, dyn, _ = derived("puma560")
+    tex = dyn.latex()
+    assert "x_{0} &=" in tex and "M_{11} &=" in tex and r"C_{12} &=" in tex
+    assert r"K &= \tfrac{1}{2} \dot{q}^T M(q) \dot{q} \\" in tex
+    assert len(tex) < 60_000, len(tex)  # 22.6k measured; the full matrices are 157k
+    assert tex.index("x_{0} &=") < tex.index("M_{11} &=")
+    form = dyn.cse()
+    assert tex.count(" &= ") >= len(form.replacements)
+    full = dyn.latex(cse=False)
+    assert "x_{0}" not in full and len(full) > 4 * len(tex)
+    txt = dyn.text()
+    assert "x_0 = " in txt and "M[1,1] = " in txt and "g[6] = " in txt
+    assert txt == dyn.pretty() and "x_0 = " not in dyn.text(cse=False)
+    assert "x_{0}" in dyn._repr_latex_()
+
+
+def test_non_polynomial_parameters_convert_fully():
+    """sqrt(a) takes sympy's slow path, which must map sin/cos stand-ins too."""
+    a, m = sp.symbols("a m", positive=True)
+    arr = lambda rows: np.array(rows, dtype=object)  # noqa: E731
+    I = arr([[m, 0, 0], [0, m, 0], [0, 0, m]])
+    robot = kd.Robot.from_dh([DHRow(a=sp.sqrt(a), mass=m, com=arr([0, 0, 0]), inertia=I),
+                              DHRow(a=1, mass=m, com=arr([0, 0, 0]), inertia=I)],
+                             gravity=arr([0, -9.81, 0]))
+    dyn = symbolic.derive(robot, simplify=False)
+    q1, q2 = dyn.q
+    allowed = {q1, q2, a, m} | set(dyn.qd)
+    for X in (dyn.M, dyn.C, dyn.g):
+        assert X.free_symbols <= allowed, X.free_symbols
+    assert dyn.g[0].has(sp.sqrt(a))
+    form = dyn.cse()
+    assert all(e.free_symbols <= allowed | set(form.symbols) for _, e in form.replacements)
+
+
 # -- generated code: batches and backends ------------------------------------------------------
 def test_to_numeric_broadcasts_and_backends_agree(derived):
     robot, dyn, num = derived("planar3r")

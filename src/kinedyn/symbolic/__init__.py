@@ -9,13 +9,14 @@ sympy and symengine are imported on first use, so ``import kinedyn`` stays fast.
 """
 from __future__ import annotations
 
-__all__ = ["derive", "SymbolicDynamics", "DerivationSteps", "NumericDynamics"]
+__all__ = ["derive", "SymbolicDynamics", "DerivationSteps", "NumericDynamics", "CSEForm"]
 
 _LAZY = {
     "derive": "kinedyn.symbolic.derivation",
     "SymbolicDynamics": "kinedyn.symbolic.derivation",
     "DerivationSteps": "kinedyn.symbolic.derivation",
     "NumericDynamics": "kinedyn.symbolic.numeric",
+    "CSEForm": "kinedyn.symbolic._cse",
 }
 
 

@@ -20,7 +20,7 @@ import symengine as se
 
 from kinedyn.errors import ModelError
 
-__all__ = ["generate", "load_source", "NUMBA_OPS_LIMIT"]
+__all__ = ["generate", "load_source", "plan", "christoffel_sums", "cse", "NUMBA_OPS_LIMIT"]
 
 # Above this many operations (after cse) numba's compile time (tens of seconds) outweighs
 # its speed for the interactive use a symbolic model gets, so "auto" picks numpy.
@@ -79,7 +79,9 @@ class _Printer:
         raise ModelError(f"cannot generate code for {e!r} ({fname})", None, e)
 
 
-def _cse(exprs: list) -> tuple[list, list, int]:
+def cse(exprs: list) -> tuple[list, list, int]:
+    """symengine's common-subexpression elimination of ``exprs``: ``(replacements,
+    reduced, ops)``, ``ops`` the operations of both (symengine ``count_ops``)."""
     repl, reduced = se.cse(exprs)
     ops = sum(se.count_ops(v) for _, v in repl) + sum(se.count_ops(e) for e in reduced)
     return repl, reduced, ops
@@ -91,6 +93,39 @@ def _cse(exprs: list) -> tuple[list, list, int]:
 STRUCTURED_C_MIN_N = 4
 
 
+def christoffel_sums(n: int, dM: list) -> tuple[list, list, list]:
+    """C as sums over the derivatives of M: ``C_kj = Σ_i ½ (d_ikj + d_jki - d_kij) q̇_i``
+    with ``d_ljk = ∂M_jk/∂q_l``.
+
+    Returns ``keys`` (the ``(l, j, k)``, ``j <= k``, of the nonzero derivatives), their
+    expressions ``exprs``, and ``sums``: per entry, row-major, ``((k, j), [(coef, key, i),
+    ...])`` with ``coef`` ±0.5.
+    """
+    keys, exprs = [], []
+    for l in range(n):
+        for j in range(n):
+            for k in range(j, n):
+                if dM[l][j][k] != 0:
+                    keys.append((l, j, k))
+                    exprs.append(dM[l][j][k])
+    known = set(keys)
+
+    def d(l, j, k):
+        key = (l, min(j, k), max(j, k))
+        return key if key in known else None
+
+    sums = []
+    for k in range(n):
+        for j in range(n):
+            terms = []
+            for i in range(n):
+                for coef, key in ((0.5, d(i, k, j)), (0.5, d(j, k, i)), (-0.5, d(k, i, j))):
+                    if key is not None:
+                        terms.append((coef, key, i))
+            sums.append(((k, j), terms))
+    return keys, exprs, sums
+
+
 def plan(n: int, M: list, C: list, g: list, dM: list) -> dict:
     """The cse'd blocks of the three kernels, independent of the backend.
 
@@ -100,33 +135,21 @@ def plan(n: int, M: list, C: list, g: list, dM: list) -> dict:
     """
     blocks = {}
     m_t = [("out", j, k) for j in range(n) for k in range(j, n)]
-    repl, red, ops = _cse([M[j][k] for j in range(n) for k in range(j, n)])
+    repl, red, ops = cse([M[j][k] for j in range(n) for k in range(j, n)])
     blocks["M"] = (repl, m_t, red, [], ops)
     if n >= STRUCTURED_C_MIN_N:
-        names, exprs = {}, []
-        for l in range(n):
-            for j in range(n):
-                for k in range(j, n):
-                    if dM[l][j][k] != 0:
-                        names[(l, j, k)] = f"d{l}_{j}_{k}"
-                        exprs.append(dM[l][j][k])
-        repl, red, ops = _cse(exprs)
-        d = lambda l, j, k: names.get((l, min(j, k), max(j, k)))  # noqa: E731
+        keys, exprs, sums = christoffel_sums(n, dM)
+        repl, red, ops = cse(exprs)
+        names = {key: "d{}_{}_{}".format(*key) for key in keys}
         post = []
-        for k in range(n):
-            for j in range(n):
-                terms = []
-                for i in range(n):
-                    for coef, name in ((0.5, d(i, k, j)), (0.5, d(j, k, i)), (-0.5, d(k, i, j))):
-                        if name is not None:
-                            terms.append((coef, name, i))
-                post.append((("out", k, j), terms))
-                ops += 2 * len(terms)
+        for (k, j), terms in sums:
+            post.append((("out", k, j), [(coef, names[key], i) for coef, key, i in terms]))
+            ops += 2 * len(terms)
         blocks["C"] = (repl, list(names.values()), red, post, ops)
     else:
-        repl, red, ops = _cse([x for row in C for x in row])
+        repl, red, ops = cse([x for row in C for x in row])
         blocks["C"] = (repl, [("out", j, k) for j in range(n) for k in range(n)], red, [], ops)
-    repl, red, ops = _cse(list(g))
+    repl, red, ops = cse(list(g))
     blocks["g"] = (repl, [("out", j) for j in range(n)], red, [], ops)
     return blocks
 

@@ -1,7 +1,7 @@
 """LaTeX of a derivation: the lines of an ``align*`` environment (amsmath)."""
 from __future__ import annotations
 
-import sympy as sp
+from sympy.printing.latex import LatexPrinter
 
 __all__ = ["latex_lines"]
 
@@ -23,7 +23,9 @@ def _printer(dyn):
             names[p] = f"\\ell_{{{tail}}}" if tail else "\\ell"
         elif head == "lc":
             names[p] = f"\\ell_{{c{tail}}}"
-    return lambda e: sp.latex(e, symbol_names=names)
+    # One printer for all the entries: building one per call costs more than printing
+    # the thousands of small subexpressions of a 7-joint arm.
+    return LatexPrinter({"symbol_names": names}).doprint
 
 
 def _matrix(tex, A, name: str, sym: bool) -> list[str]:
@@ -44,8 +46,13 @@ def _matrix(tex, A, name: str, sym: bool) -> list[str]:
     return out or [f"{name} &= 0"]
 
 
-def latex_lines(dyn, steps: bool) -> list[str]:
-    """``lhs &= rhs`` lines: the steps (optional), then K, P, M, C and g."""
+def latex_lines(dyn, steps: bool, form=None) -> list[str]:
+    """``lhs &= rhs`` lines: the steps (optional), then K, P, M, C and g.
+
+    With ``form`` (a :class:`~kinedyn.symbolic.CSEForm`) M, C and g are written in its
+    subexpressions ``x_{k}``, listed first, and K as ``½ q̇ᵀ M q̇`` (its expansion is as big
+    as M's).
+    """
     tex = _printer(dyn)
     lines: list[str] = []
     if steps:
@@ -59,11 +66,20 @@ def latex_lines(dyn, steps: bool) -> list[str]:
                          f" + \\tfrac{{1}}{{2}} \\omega_{{{k}}}^T I_{{c{k}}} \\omega_{{{k}}}"
                          f" = {tex(st.K_trans[i])} + {tex(st.K_rot[i])}")
             lines.append(f"P_{{{k}}} &= {tex(st.P_link[i])}")
-    lines.append(f"K &= \\tfrac{{1}}{{2}} \\dot{{q}}^T M(q) \\dot{{q}} = {tex(dyn.K)}")
+    if form is None:
+        lines.append(f"K &= \\tfrac{{1}}{{2}} \\dot{{q}}^T M(q) \\dot{{q}} = {tex(dyn.K)}")
+    else:
+        lines.append("K &= \\tfrac{1}{2} \\dot{q}^T M(q) \\dot{q}")
     lines.append(f"P &= {tex(dyn.P)}")
     if steps:
         lines.append("L &= K - P")
-    lines += _matrix(tex, dyn.M, "M(q)", True)
-    lines += _matrix(tex, dyn.C, "C(q, \\dot{q})", False)
-    lines += _matrix(tex, dyn.g, "g(q)", False)
+    M, C, g = (dyn.M, dyn.C, dyn.g) if form is None else (form.M, form.C, form.g)
+    if form is not None:
+        lines += [f"{tex(x)} &= {tex(e)}" for x, e in form.replacements]
+    if M is not None:
+        lines += _matrix(tex, M, "M(q)", True)
+    if C is not None:
+        lines += _matrix(tex, C, "C(q, \\dot{q})", False)
+    if g is not None:
+        lines += _matrix(tex, g, "g(q)", False)
     return lines

@@ -30,7 +30,11 @@ from kinedyn.symbolic import _engine
 from kinedyn.symbolic._convert import Converter
 from kinedyn.symbolic._simplify import BOUNDED_OPS, READABLE_OPS, SMALL_CHAIN_OPS, textbook
 
-__all__ = ["derive", "SymbolicDynamics", "DerivationSteps"]
+__all__ = ["derive", "SymbolicDynamics", "DerivationSteps", "FULL_MATRICES_MAX_N"]
+
+# Chains of up to this many joints print M, C, g in full by default; longer ones as
+# common subexpressions (their expanded matrices run to megabytes of LaTeX).
+FULL_MATRICES_MAX_N = 3
 
 
 @dataclass(eq=False)
@@ -135,17 +139,58 @@ class SymbolicDynamics:
                              "qdd", qdd)
         return sp.ImmutableMatrix(self.M * qdd + self.C * sp.Matrix(self.qd) + self.g)
 
+    def cse(self, *, which=("M", "C", "g")):
+        """M, C and g as common subexpressions (cached per ``which``).
+
+        Args:
+            which: the matrices to include, a subset of ``("M", "C", "g")`` (or one name);
+                the subexpressions are shared among them.
+
+        Returns:
+            :class:`~kinedyn.symbolic.CSEForm` with ``replacements`` ``[(x_k, expr)]``
+            (evaluate in order), the matrices ``M``, ``C``, ``g`` in the ``x_k``, and
+            ``count_ops()`` of the whole form. Substituted back
+            (``form.substitute(form.M)``) they are the expanded normal forms of M, C, g.
+
+        Raises:
+            ModelError: ``which`` names something else, is empty or repeats a matrix.
+        """
+        from kinedyn.symbolic._cse import build_cse, normalize_which
+
+        key = normalize_which(which)
+        cache = self.__dict__.setdefault("_cse_forms", {})
+        form = cache.get(key)
+        if form is None:
+            form = cache[key] = build_cse(self, key)
+        return form
+
+    def _form(self, cse):
+        """The CSE form to print with, or None: ``cse=None`` means for ``n > 3``."""
+        if cse is None:
+            cse = self.n > FULL_MATRICES_MAX_N
+        return self.cse() if cse else None
+
     # -- output ----------------------------------------------------------------------------
-    def latex(self, steps: bool = False) -> str:
-        """A LaTeX fragment (amsmath ``align*``) with K, P, M, C and g (and the steps)."""
+    def latex(self, steps: bool = False, cse: bool | None = None) -> str:
+        """A LaTeX fragment (amsmath ``align*``) with K, P, M, C and g (and the steps).
+
+        ``cse``: write M, C and g in common subexpressions ``x_{k}`` (listed first, see
+        :meth:`cse`); ``None`` (default) does so for chains of more than 3 joints, whose
+        expanded matrices run to megabytes, and prints the full matrices otherwise.
+        """
         from kinedyn.symbolic._latex import latex_lines
 
-        body = " \\\\\n".join(latex_lines(self, steps))
+        body = " \\\\\n".join(latex_lines(self, steps, self._form(cse)))
         return (f"% Euler-Lagrange model of {self.robot_name} (kinedyn.symbolic)\n"
                 f"\\begin{{align*}}\n{body}\n\\end{{align*}}\n")
 
-    def text(self, steps: bool = False) -> str:
-        """Plain text (sympy's ``sstr``), one ``name = expression`` line each, for terminals."""
+    def text(self, steps: bool = False, cse: bool | None = None) -> str:
+        """Plain text (sympy's ``sstr``), one ``name = expression`` line each, for terminals.
+
+        ``cse`` as in :meth:`latex`: for chains of more than 3 joints (by default) the
+        subexpressions ``x_k = ...`` come first and M, C, g are written in them.
+        """
+        form = self._form(cse)
         out = [f"# Euler-Lagrange model of {self.robot_name}: M(q) qdd + C(q, qd) qd + g(q) = tau"]
         if steps:
             st = self.steps
@@ -156,27 +201,36 @@ class SymbolicDynamics:
                 out.append(f"w_{k} = {sp.sstr(list(st.w[i]))}")
                 out.append(f"K_{k} = {sp.sstr(st.K_trans[i])} + {sp.sstr(st.K_rot[i])}")
                 out.append(f"P_{k} = {sp.sstr(st.P_link[i])}")
-        out.append(f"K = {sp.sstr(self.K)}")
+        if form is None:
+            out.append(f"K = {sp.sstr(self.K)}")
+            M, C, g = self.M, self.C, self.g
+        else:
+            out.append("K = qd^T M(q) qd / 2")
+            M, C, g = form.M, form.C, form.g
         out.append(f"P = {sp.sstr(self.P)}")
+        if form is not None:
+            out.append(f"# {len(form.replacements)} common subexpressions, evaluated in order")
+            out += [f"{x} = {sp.sstr(e)}" for x, e in form.replacements]
         for j in range(self.n):
             for k in range(j, self.n):
-                out.append(f"M[{j + 1},{k + 1}] = {sp.sstr(self.M[j, k])}")
+                out.append(f"M[{j + 1},{k + 1}] = {sp.sstr(M[j, k])}")
         for j in range(self.n):
             for k in range(self.n):
-                if self.C[j, k] != 0:
-                    out.append(f"C[{j + 1},{k + 1}] = {sp.sstr(self.C[j, k])}")
+                if C[j, k] != 0:
+                    out.append(f"C[{j + 1},{k + 1}] = {sp.sstr(C[j, k])}")
         for j in range(self.n):
-            out.append(f"g[{j + 1}] = {sp.sstr(self.g[j])}")
+            out.append(f"g[{j + 1}] = {sp.sstr(g[j])}")
         return "\n".join(out) + "\n"
 
-    def pretty(self, steps: bool = False) -> str:
+    def pretty(self, steps: bool = False, cse: bool | None = None) -> str:
         """Same as :meth:`text` (what ``kinedyn derive`` prints without ``--latex``)."""
-        return self.text(steps)
+        return self.text(steps, cse)
 
     def _repr_latex_(self) -> str:
         from kinedyn.symbolic._latex import latex_lines
 
-        return ("$\\displaystyle \\begin{aligned}" + " \\\\ ".join(latex_lines(self, False))
+        return ("$\\displaystyle \\begin{aligned}"
+                + " \\\\ ".join(latex_lines(self, False, self._form(None)))
                 + "\\end{aligned}$")
 
     def __repr__(self) -> str:
@@ -298,7 +352,11 @@ def derive(robot, *, simplify: bool = True) -> SymbolicDynamics:
         bases[se.Symbol(str(s_))] = s_
     # Parameter symbols carry sympy assumptions (positive=True, ...) that symengine drops.
     by_name = {sp.Symbol(str(s_)): s_ for s_ in rsyms if sp.Symbol(str(s_)) != s_}
-    convert = Converter(bases, by_name)
+    # What the fast path cannot take (sqrt(a) of a symbolic length, ...) goes through sympy,
+    # and needs every atom mapped too, not only the renamed parameters (else _c1 is left).
+    fallback = {k._sympy_(): v for k, v in bases.items()}
+    fallback.update(by_name)
+    convert = Converter(bases, fallback)
 
     n = robot.n
     sizes = {"M": [[se.count_ops(x) for x in row] for row in chain.M],
