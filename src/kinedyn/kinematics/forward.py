@@ -19,12 +19,15 @@ def _canonical(q, n: int) -> bool:
     return type(q) is np.ndarray and q.dtype == _F8 and q.shape == (n,) and q.strides == (8,)
 
 
+def _finite(x: np.ndarray, name: str) -> np.ndarray:
+    if not K.all_finite(x):
+        raise not_finite(name, x)
+    return x
+
+
 def _q(robot, q, name="q"):
     c = compiled(robot)
-    q = joint_array(q, c.n, name)
-    if not K.all_finite(q):
-        raise not_finite(name, q)
-    return c, q
+    return c, _finite(joint_array(q, c.n, name), name)
 
 
 def fk(robot, q) -> np.ndarray:
@@ -43,18 +46,15 @@ def fk(robot, q) -> np.ndarray:
     array([1. , 0.5, 0. ])
     """
     c = robot._cache.get("compiled") or compiled(robot)
-    if _canonical(q, c.n):
+    if not _canonical(q, c.n):
+        q = joint_array(q, c.n, "q")
+    if q.ndim == 1:  # the kernel checks finiteness itself
         out = np.empty((4, 4))
         fn = FAST.get(K.fk_one) or fast(K.fk_one, c.J, c.G, q, out)
         if fn(c.J, c.G, q, out):
             return out
         raise not_finite("q", q)
-    c, q = _q(robot, q)
-    if q.ndim == 1:
-        out = np.empty((4, 4))
-        K.fk_one(c.J, c.G, q, out)
-        return out
-    flat = q.reshape(-1, c.n)
+    flat = _finite(q, "q").reshape(-1, c.n)
     out = np.empty((flat.shape[0], 4, 4))
     K.fk_many(c.J, c.G, flat, out)
     return out.reshape(q.shape[:-1] + (4, 4))
@@ -97,18 +97,15 @@ def jacobian(robot, q, frame: str = "world") -> np.ndarray:
         raise ShapeError("frame", "'world' or 'local'", frame, f"unknown frame {frame!r}")
     local = frame == "local"
     c = robot._cache.get("compiled") or compiled(robot)
-    if _canonical(q, c.n):
+    if not _canonical(q, c.n):
+        q = joint_array(q, c.n, "q")
+    if q.ndim == 1:  # the kernel checks finiteness itself
         out = np.empty((6, c.n))
         fn = FAST.get(K.jacobian_one) or fast(K.jacobian_one, c.J, c.G, q, local, out)
         if fn(c.J, c.G, q, local, out):
             return out
         raise not_finite("q", q)
-    c, q = _q(robot, q)
-    if q.ndim == 1:
-        out = np.empty((6, c.n))
-        K.jacobian_one(c.J, c.G, q, local, out)
-        return out
-    flat = q.reshape(-1, c.n)
+    flat = _finite(q, "q").reshape(-1, c.n)
     out = np.empty((flat.shape[0], 6, c.n))
     K.jacobian_many(c.J, c.G, flat, local, out)
     return out.reshape(q.shape[:-1] + (6, c.n))
@@ -127,9 +124,7 @@ def jacobian_dot_qd(robot, q, qd) -> np.ndarray:
         ``(..., 6)``.
     """
     c, q = _q(robot, q)
-    qd = joint_array(qd, c.n, "qd")
-    if not K.all_finite(qd):
-        raise not_finite("qd", qd)
+    qd = _finite(joint_array(qd, c.n, "qd"), "qd")
     q, qd = batch_pair(q, qd, ("q", "qd"))
     if q.ndim == 1:
         out = np.empty(6)
