@@ -33,7 +33,7 @@ from kinedyn._validate import check_pose_target, not_finite
 from kinedyn.errors import JointLimitError, ModelError, ShapeError, UnreachableError
 from kinedyn.kinematics._structure import require_planar_xy
 from kinedyn.kinematics.forward import fk, link_poses
-from kinedyn.spatial import log_so3, pose_error, rot_axis
+from kinedyn.spatial import log_so3, pose_error, pose_inverse, rot_axis
 
 __all__ = ["ik_analytic"]
 
@@ -283,7 +283,7 @@ def _solve_planar2r(robot, s, X_t, p_t):
 
 def _solve_planar3r(robot, s, X_t, p_t):
     d, p = s["d"], s["p"]
-    X_B3 = X_t @ np.linalg.inv(robot.tool)
+    X_B3 = _last_link_target(robot, X_t)
     P_t = (X_B3 @ s["P_tip"])[:3]       # the third axis, where the target puts it
     P0 = p[2]                           # ... and where it is at q = 0
     sols, gap = _pair(p[0], d[0], p[1], d[1], P0, P_t, _free_first(robot))
@@ -317,8 +317,13 @@ def _first_joint(robot, s, P_t):
     return angles
 
 
+def _last_link_target(robot, X_t: np.ndarray) -> np.ndarray:
+    """The last link's pose ``X_Bn`` that puts the end-effector frame at ``X_t``."""
+    return X_t @ pose_inverse(robot.tool)
+
+
 def _solve_spherical(robot, s, X_t, p_t):
-    X_B6 = X_t @ np.linalg.inv(robot.tool)
+    X_B6 = _last_link_target(robot, X_t)
     P_t = (X_B6 @ s["P_tip"])[:3]
     out, gaps = [], []
     for q1 in _first_joint(robot, s, P_t):
@@ -368,7 +373,7 @@ def _three_axes(k1, k2, k3, Rd):
 
 def _solve_ur(robot, s, X_t, p_t):
     J = robot.joints
-    X_B6 = X_t @ np.linalg.inv(robot.tool)
+    X_B6 = _last_link_target(robot, X_t)
     P_t = (X_B6 @ s["P_tip"])[:3]
     out, gaps = [], []
     for q1 in _first_joint(robot, s, P_t):
@@ -383,7 +388,7 @@ def _solve_ur(robot, s, X_t, p_t):
             continue
         for q5 in q5s:
             q6 = _angle_between(k6, Rd.T @ nrm, rot_axis(k5, -q5) @ nrm)
-            X_B3 = X_B6 @ np.linalg.inv(_chain_X(J[4:6], (q5, q6)))
+            X_B3 = X_B6 @ pose_inverse(_chain_X(J[4:6], (q5, q6)))
             o4_t = (X_B3 @ np.append(J[3].point, 1.0))[:3]    # axis 4, where it must be
             o4_0 = p[3]                                       # ... and where it is now
             sols, gap = _pair(p[1], d[1], p[2], d[2], o4_0, o4_t)
