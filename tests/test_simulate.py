@@ -92,6 +92,50 @@ def test_compiled_loop_equals_python_loop(make, method):
     np.testing.assert_allclose(fast.Vdot, ctl.Vdot(t, fast.q, fast.qd), rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.parametrize("robot", [ARM, PUMA], ids=["planar2r", "puma560"])
+@pytest.mark.parametrize("method", ["rk4", "semi-implicit-euler"])
+def test_compiled_slotine_li_equals_python_loop(robot, method, monkeypatch):
+    """The adaptive law in the compiled loop (regressor, update and estimate integrated with
+    the state) against the same steps in Python, and RK4 against the adaptive integrator."""
+    import sys
+
+    from kinedyn.control import SlotineLi
+
+    S = sys.modules["kinedyn.control.simulate"]
+    n = robot.n
+    ref = tj.quintic(np.zeros(n), QP[:n], 1.0)
+    th = robot.inertial_parameters()
+    theta0 = th * np.repeat(np.linspace(0.6, 1.4, n), 10)
+    m = np.diag(kd.mass_matrix(robot, np.zeros(n)))
+    ctl = SlotineLi(robot, 6.0, 8 * m + 0.05, 2.0 * (np.abs(theta0) + 1e-3), ref, theta0)
+    t = np.linspace(0.0, 0.5, 26)
+    q0 = np.full(n, 0.05)
+    h = 40  # 0.5 ms: the wrist's loop is fast (its inertia is 1e-4 of the shoulder's)
+    python_run = S._python_run
+    with monkeypatch.context() as mp:  # the fixed-step run must not take the Python loop
+        mp.setattr(S, "_python_run", None)
+        fast = simulate(robot, q0, np.zeros(n), t, ctl, method=method, substeps=h)
+    slow = python_run(robot, q0, np.zeros(n), t, ctl, None, np.zeros(n), method, 1e-8,
+                         1e-10, h, False, False, "ignore", False)
+    assert fast.success and slow.success, (fast.message, slow.message)
+    for name in ("q", "qd", "qdd", "tau", "energy", "V", "Vdot", "theta_hat"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=1e-9,
+                                   atol=1e-10, err_msg=name)
+    assert np.abs(fast.theta_hat[-1] - theta0).max() > 1e-4  # it adapted
+    np.testing.assert_allclose(fast.V, ctl.V(t, fast.q, fast.qd, fast.theta_hat), rtol=1e-9)
+    if method == "rk4":
+        ref_run = simulate(robot, q0, np.zeros(n), t, ctl, method="DOP853", rtol=1e-11,
+                           atol=1e-12)
+        np.testing.assert_allclose(fast.q, ref_run.q, atol=1e-6)
+        np.testing.assert_allclose(fast.theta_hat, ref_run.theta_hat,
+                                   atol=1e-5 * np.abs(theta0).max())
+    # a batch runs each initial condition as its own simulation
+    Q0 = np.stack([q0, -q0])
+    both = simulate(robot, Q0, np.zeros((2, n)), t, ctl, method=method, substeps=h)
+    np.testing.assert_array_equal(both.theta_hat[0], fast.theta_hat)
+    assert both.theta_hat.shape == (2, t.size, 10 * n)
+
+
 def test_compiled_rk4_agrees_with_adaptive():
     ctl = PDGravity(ARM, 100.0, 20.0, [0.5, 0.3])
     t = np.linspace(0.0, 1.0, 101)
@@ -198,6 +242,16 @@ def test_torque_limits_saturate():
     res = simulate(ARM, [0.0, 0.0], [0.0, 0.0], np.linspace(0.0, 1.0, 101), ctl, method="rk4")
     assert np.all(np.abs(res.tau) <= [12.0, 4.0])
     assert np.abs(res.tau[:, 0]).max() == pytest.approx(12.0)
+    # the limits are the controller's; a feed-forward torque adds after them, the same in
+    # the compiled loop and in Python's
+    ff = np.array([1.0, -0.5])
+    t = np.linspace(0.0, 1.0, 101)
+    fast = simulate(ARM, [0.0, 0.0], [0.0, 0.0], t, ctl, tau=ff, method="rk4")
+    slow = simulate(ARM, [0.0, 0.0], [0.0, 0.0], t, lambda tt, q, qd: ctl(tt, q, qd), tau=ff,
+                    method="rk4")
+    np.testing.assert_allclose(fast.tau, slow.tau, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(fast.q, slow.q, rtol=1e-9, atol=1e-12)
+    assert fast.tau[:, 0].max() == pytest.approx(13.0)
 
 
 def test_errors():

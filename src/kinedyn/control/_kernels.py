@@ -18,9 +18,15 @@ code  law              torque
 2     PD + gravity     ``Kp e - Kd qd + g(q)``
 3     computed torque  ``rnea(q, qd, qdd_r + Kd ed + Kp e)``
 4     PD+              ``rnea(q, qd, qdd_r) + C(q, qd)(qd_r - qd) + Kp e + Kd ed``
+5     Slotine-Li       ``Y(q, qd, v_r, a_r) z - Kd s``, with ``v_r = qd_r + Kp e``,
+                       ``a_r = qdd_r + Kp ed``, ``s = qd - v_r`` and the estimate ``z``
+                       integrated with the state: ``zdot = -Gam Y^T s``
 ===== ================ =========================================================
 
-each plus ``tau_ff`` and then saturated at ``+-tau_max``. The controllers use the rigid-body
+each saturated at the controller's ``+-tau_max`` and then plus the feed-forward ``tau_ff``
+(as in the Python loop: the limits are the controller's). For Slotine-Li the slots hold
+``Kp = Lambda``, ``Kd = K``, ``P = Gamma^-1`` and ``theta`` the true parameters (for ``V``
+only); for the others the estimate has no entries (``nz = 0``). The controllers use the rigid-body
 model (no armature, no friction), as their Python twins in :mod:`kinedyn.control.controllers`.
 
 Status per simulation: 0 done; ``j + 1`` stopped at joint ``j``'s limit; ``-(j + 1)`` the mass
@@ -32,12 +38,13 @@ import numpy as np
 
 from kinedyn.compiled import C_ARMATURE
 from kinedyn.dynamics._kernels import aba, coriolis, gravity, kinetic, potential, rnea
+from kinedyn.dynamics._regressor_kernels import SLOTINE, regressor
 from kinedyn.kernels._jit import kernel
 from kinedyn.trajectory._pp import pp_eval
 
 njit = kernel  # FMA contraction, cached, never failing at import (kinedyn.kernels._jit)
 
-NONE, PD, PD_GRAVITY, COMPUTED_TORQUE, PD_PLUS = 0, 1, 2, 3, 4
+NONE, PD, PD_GRAVITY, COMPUTED_TORQUE, PD_PLUS, SLOTINE_LI = 0, 1, 2, 3, 4, 5
 RK4, SEMI_IMPLICIT_EULER = 0, 1
 ARMATURE = 1
 NONFINITE = -1000
@@ -45,9 +52,9 @@ NONFINITE = -1000
 
 @njit
 def _matvec_add(A, x, y, s):
-    """``y += s A x`` (``A`` ``(n, n)``)."""
-    n = x.shape[0]
-    for i in range(n):
+    """``y += s A x`` (``A`` ``(m, n)``)."""
+    m, n = A.shape
+    for i in range(m):
         acc = 0.0
         for j in range(n):
             acc += A[i, j] * x[j]
@@ -66,11 +73,13 @@ def _quad(A, x):
 
 
 @njit
-def control(ctrl, Jc, Gc, t, q, qd, Kp, Kd, breaks, coeffs, tau_ff, tau_max, W, Cm, R, tau):
-    """The torque of controller ``ctrl`` into ``tau``, computed with the controller's own
-    model ``Jc, Gc`` (which may differ from the simulated plant's). ``R`` ``(5, n)`` scratch:
-    the reference
-    ``q_r, qd_r, qdd_r`` in rows 0-2, then ``e`` and ``ed`` in rows 3-4."""
+def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
+            ys, tau, zd):
+    """The torque of controller ``ctrl`` into ``tau`` (and, for Slotine-Li, the estimate's
+    rate into ``zd``), computed with the controller's own model ``Jc, Gc`` (which may differ
+    from the simulated plant's). ``R`` ``(6, n)`` scratch: the reference ``q_r, qd_r,
+    qdd_r`` in rows 0-2, then ``e`` and ``ed`` in rows 3-4 (Slotine-Li: ``v_r``, ``a_r`` in
+    rows 1-2 and ``s`` in row 5); ``Y`` ``(n, nz)`` and ``ys`` ``(nz,)`` scratch."""
     n = q.shape[0]
     for i in range(n):
         tau[i] = 0.0
@@ -90,19 +99,35 @@ def control(ctrl, Jc, Gc, t, q, qd, Kp, Kd, breaks, coeffs, tau_ff, tau_max, W, 
             _matvec_add(Kd, R[4], R[2], 1.0)
             _matvec_add(Kp, R[3], R[2], 1.0)
             rnea(Jc, Gc, q, qd, R[2], 0, tau)
-        else:
+        elif ctrl == PD_PLUS:
             rnea(Jc, Gc, q, qd, R[2], 0, tau)
             coriolis(Jc, Gc, q, qd, 0, Cm)
             _matvec_add(Cm, R[4], tau, 1.0)  # C (qd_r - qd)
             _matvec_add(Kp, R[3], tau, 1.0)
             _matvec_add(Kd, R[4], tau, 1.0)
+        else:
+            _matvec_add(Kp, R[3], R[1], 1.0)  # v_r
+            _matvec_add(Kp, R[4], R[2], 1.0)  # a_r
+            for i in range(n):
+                R[5, i] = qd[i] - R[1, i]
+            regressor(Jc, Gc, q, qd, R[2], R[1], SLOTINE, Y)
+            _matvec_add(Y, z, tau, 1.0)
+            _matvec_add(Kd, R[5], tau, -1.0)
+            m = z.shape[0]
+            for j in range(m):
+                acc = 0.0
+                for i in range(n):
+                    acc += Y[i, j] * R[5, i]
+                ys[j] = acc
+                zd[j] = 0.0
+            _matvec_add(Gam, ys, zd, -1.0)
     for i in range(n):
-        x = tau[i] + tau_ff[i]
+        x = tau[i]
         if x > tau_max[i]:
             x = tau_max[i]
         elif x < -tau_max[i]:
             x = -tau_max[i]
-        tau[i] = x
+        tau[i] = x + tau_ff[i]
 
 
 @njit
@@ -114,13 +139,14 @@ def _finite(x):
 
 
 @njit
-def _deriv(ctrl, Jc, Gc, J, G, t, q, qd, flags, Kp, Kd, breaks, coeffs, tau_ff, tau_max, W, Cm, R,
-           tau, qdd):
-    """``qdd`` under the controller's torque ``tau``; 0, ``i + 1`` for a singular joint
-    ``i`` (ABA's status), or -1 for a non-finite state."""
-    if not (_finite(q) and _finite(qd)):
+def _deriv(ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max,
+           Cm, R, Y, ys, tau, qdd, zd):
+    """``qdd`` (and ``zd``) under the controller's torque ``tau``; 0, ``i + 1`` for a
+    singular joint ``i`` (ABA's status), or -1 for a non-finite state."""
+    if not (_finite(q) and _finite(qd) and _finite(z)):
         return -1
-    control(ctrl, Jc, Gc, t, q, qd, Kp, Kd, breaks, coeffs, tau_ff, tau_max, W, Cm, R, tau)
+    control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
+            ys, tau, zd)
     return aba(J, G, q, qd, tau, flags, qdd)
 
 
@@ -137,7 +163,7 @@ def _potential(J, G, q, W):
 
 
 @njit
-def _lyapunov(ctrl, J, G, q, qd, Kp, Kd, P, v0, W, R, x, out):
+def _lyapunov(ctrl, J, G, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, out):
     """``V`` and ``Vdot`` (the proof's expression) at the state, into ``out[0:2]``; ``R``
     holds the reference and the errors of the last :func:`control` call at this state."""
     n = q.shape[0]
@@ -159,27 +185,36 @@ def _lyapunov(ctrl, J, G, q, qd, Kp, Kd, P, v0, W, R, x, out):
     elif ctrl == PD_PLUS:
         out[0] = _kinetic(J, G, q, R[4], W) + 0.5 * _quad(Kp, R[3])
         out[1] = -_quad(Kd, R[4])
+    elif ctrl == SLOTINE_LI:
+        # 1/2 s^T M s + 1/2 (z - theta)^T Gamma^-1 (z - theta)
+        for j in range(z.shape[0]):
+            ys[j] = z[j] - theta[j]
+        out[0] = _kinetic(J, G, q, R[5], W) + 0.5 * _quad(P, ys)
+        out[1] = -_quad(Kd, R[5])
     else:
         out[0] = np.nan
         out[1] = np.nan
 
 
 @njit
-def _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, flags, Kp, Kd, P, v0, breaks, coeffs, tau_ff,
-            tau_max, W, Cm, R, x, tau, qdd, lv, oq, oqd, oqdd, otau, oE, oV, oVd):
-    st = _deriv(ctrl, Jc, Gc, J, G, t, q, qd, flags, Kp, Kd, breaks, coeffs, tau_ff, tau_max, W, Cm,
-                R, tau, qdd)
+def _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam, theta, breaks,
+            coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, qdd, zd, lv, oq, oqd, oqdd, otau,
+            oz, oE, oV, oVd):
+    st = _deriv(ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, Gam, breaks, coeffs, tau_ff,
+                tau_max, Cm, R, Y, ys, tau, qdd, zd)
     n = q.shape[0]
     E = _kinetic(J, G, q, qd, W) + _potential(J, G, q, W)
     if flags & ARMATURE:
         for i in range(n):
             E += 0.5 * J[i, C_ARMATURE] * qd[i] * qd[i]
-    _lyapunov(ctrl, Jc, Gc, q, qd, Kp, Kd, P, v0, W, R, x, lv)
+    _lyapunov(ctrl, Jc, Gc, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, lv)
     for i in range(n):
         oq[b, k, i] = q[i]
         oqd[b, k, i] = qd[i]
         oqdd[b, k, i] = qdd[i]
         otau[b, k, i] = tau[i]
+    for j in range(z.shape[0]):
+        oz[b, k, j] = z[j]
     oE[b, k] = E
     oV[b, k] = lv[0]
     oVd[b, k] = lv[1]
@@ -187,21 +222,25 @@ def _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, flags, Kp, Kd, P, v0, breaks, co
 
 
 @kernel(nogil=True)
-def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, t_out, nsub, method, flags, ctrl, Kp, Kd,
-                  P, v0, breaks, coeffs, tau_ff, tau_max, lower, upper, stop_at_limits, k0, k1,
-                  oq, oqd, oqdd, otau, oE, oV, oVd, status, t_stop, start, stop):
+def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, method, flags, ctrl,
+                  Kp, Kd, P, v0, Gam, theta, breaks, coeffs, tau_ff, tau_max, lower, upper,
+                  stop_at_limits, k0, k1, oq, oqd, oqdd, otau, oz, oE, oV, oVd, status, t_stop,
+                  start, stop):
     """Simulations ``start <= b < stop``: record outputs ``k0 <= k < k1`` and integrate
     from each to the next. The plant of
     simulation ``b`` is ``Js[b % len(Js)]`` (one robot, or a stack: Monte Carlo); the
     controller's model is ``Jc, Gc`` throughout (V and Vdot are the controller's too).
 
-    ``q_state, qd_state`` ``(B, n)`` hold each simulation's state at output ``k0`` and are
-    left at output ``min(k1, T - 1)`` (so that a long run can be cut into chunks); each
-    output interval is ``nsub`` equal steps. Outputs ``(B, T, n)`` / ``(B, T)``; a stopped
-    simulation (``status != 0``) keeps its last state and is not advanced; ``t_stop`` gets
-    the time [s] of the step where it stopped (outputs after it are left as they were).
+    ``q_state, qd_state`` ``(B, n)`` and ``z_state`` ``(B, nz)`` (the adaptive estimate;
+    ``nz = 0`` for the other controllers) hold each simulation's state at output ``k0`` and
+    are left at output ``min(k1, T - 1)`` (so that a long run can be cut into chunks); each
+    output interval is ``nsub`` equal steps. Outputs ``(B, T, n)`` / ``(B, T, nz)`` /
+    ``(B, T)``; a stopped simulation (``status != 0``) keeps its last state and is not
+    advanced; ``t_stop`` gets the time [s] of the step where it stopped (outputs after it
+    are left as they were).
     """
     B, n = q_state.shape
+    nz = z_state.shape[1]
     T = t_out.shape[0]
     R_rob = Js.shape[0]
     for b in range(start, stop):
@@ -212,26 +251,26 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, t_out, nsub, method, flags,
         G = Gs[r]
         W = np.empty((1, 1))  # the energies' output
         Cm = np.empty((n, n))
-        R = np.empty((5, n))
+        R = np.empty((6, n))
+        Y = np.empty((n, nz))
+        ys = np.empty(nz)
         x = np.empty(2 * n)
         lv = np.empty(2)
         q = q_state[b].copy()
         qd = qd_state[b].copy()
+        z = z_state[b].copy()
         tau = np.empty(n)
-        qa = np.empty(n)
-        va = np.empty(n)
-        k1q = np.empty(n)
-        k1v = np.empty(n)
-        k2q = np.empty(n)
-        k2v = np.empty(n)
-        k3q = np.empty(n)
-        k3v = np.empty(n)
-        acc = np.empty(n)
+        # RK4's stage states and slopes: k1..k3 kept, k4 in acc (and zacc)
+        qa, va, za = np.empty(n), np.empty(n), np.empty(nz)
+        k1q, k1v, k1z = np.empty(n), np.empty(n), np.empty(nz)
+        k2q, k2v, k2z = np.empty(n), np.empty(n), np.empty(nz)
+        k3q, k3v, k3z = np.empty(n), np.empty(n), np.empty(nz)
+        acc, zacc = np.empty(n), np.empty(nz)
         for k in range(k0, k1):
             t = t_out[k]
-            st = _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, flags, Kp, Kd, P, v0, breaks, coeffs,
-                         tau_ff, tau_max, W, Cm, R, x, tau, acc, lv, oq, oqd, oqdd, otau, oE,
-                         oV, oVd)
+            st = _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam,
+                         theta, breaks, coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, acc,
+                         zacc, lv, oq, oqd, oqdd, otau, oz, oE, oV, oVd)
             if st != 0:
                 status[b] = -st if st > 0 else NONFINITE
                 t_stop[b] = t
@@ -245,47 +284,61 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, t_out, nsub, method, flags,
                 if method == SEMI_IMPLICIT_EULER:
                     # At s = 0 the output just recorded left f(x) in acc: no second call.
                     if s > 0:
-                        st = _deriv(ctrl, Jc, Gc, J, G, ts, q, qd, flags, Kp, Kd, breaks,
-                                    coeffs, tau_ff, tau_max, W, Cm, R, tau, acc)
+                        st = _deriv(ctrl, Jc, Gc, J, G, ts, q, qd, z, flags, Kp, Kd, Gam,
+                                    breaks, coeffs, tau_ff, tau_max, Cm, R, Y, ys, tau, acc,
+                                    zacc)
+                    for j in range(nz):
+                        z[j] += h * zacc[j]
                     for i in range(n):
                         qd[i] += h * acc[i]
                         q[i] += h * qd[i]
                 else:
                     # k1 = f(x), k2 = f(x + h/2 k1), k3 = f(x + h/2 k2), k4 = f(x + h k3)
                     if s > 0:
-                        st = _deriv(ctrl, Jc, Gc, J, G, ts, q, qd, flags, Kp, Kd, breaks,
-                                    coeffs, tau_ff, tau_max, W, Cm, R, tau, k1v)
+                        st = _deriv(ctrl, Jc, Gc, J, G, ts, q, qd, z, flags, Kp, Kd, Gam,
+                                    breaks, coeffs, tau_ff, tau_max, Cm, R, Y, ys, tau, k1v,
+                                    k1z)
                     else:
                         for i in range(n):
                             k1v[i] = acc[i]
+                        for j in range(nz):
+                            k1z[j] = zacc[j]
                     for i in range(n):
                         k1q[i] = qd[i]
                         qa[i] = q[i] + 0.5 * h * k1q[i]
                         va[i] = qd[i] + 0.5 * h * k1v[i]
-                    st = st or _deriv(ctrl, Jc, Gc, J, G, ts + 0.5 * h, qa, va, flags, Kp, Kd,
-                                      breaks,
-                                 coeffs, tau_ff, tau_max, W, Cm, R, tau, k2v)
+                    for j in range(nz):
+                        za[j] = z[j] + 0.5 * h * k1z[j]
+                    st = st or _deriv(ctrl, Jc, Gc, J, G, ts + 0.5 * h, qa, va, za, flags, Kp,
+                                      Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y, ys,
+                                      tau, k2v, k2z)
                     for i in range(n):
                         k2q[i] = va[i]
                         qa[i] = q[i] + 0.5 * h * k2q[i]
                         va[i] = qd[i] + 0.5 * h * k2v[i]
-                    st = st or _deriv(ctrl, Jc, Gc, J, G, ts + 0.5 * h, qa, va, flags, Kp, Kd,
-                                      breaks,
-                                 coeffs, tau_ff, tau_max, W, Cm, R, tau, k3v)
+                    for j in range(nz):
+                        za[j] = z[j] + 0.5 * h * k2z[j]
+                    st = st or _deriv(ctrl, Jc, Gc, J, G, ts + 0.5 * h, qa, va, za, flags, Kp,
+                                      Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y, ys,
+                                      tau, k3v, k3z)
                     for i in range(n):
                         k3q[i] = va[i]
                         qa[i] = q[i] + h * k3q[i]
                         va[i] = qd[i] + h * k3v[i]
-                    st = st or _deriv(ctrl, Jc, Gc, J, G, ts + h, qa, va, flags, Kp, Kd, breaks,
-                                      coeffs,
-                                 tau_ff, tau_max, W, Cm, R, tau, acc)
+                    for j in range(nz):
+                        za[j] = z[j] + h * k3z[j]
+                    st = st or _deriv(ctrl, Jc, Gc, J, G, ts + h, qa, va, za, flags, Kp, Kd,
+                                      Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y, ys, tau,
+                                      acc, zacc)
                     for i in range(n):
                         q[i] += h / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + va[i])
                         qd[i] += h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + acc[i])
+                    for j in range(nz):
+                        z[j] += h / 6.0 * (k1z[j] + 2.0 * k2z[j] + 2.0 * k3z[j] + zacc[j])
                 if st != 0:
                     bad = -st if st > 0 else NONFINITE
                     break
-                if not (_finite(q) and _finite(qd)):
+                if not (_finite(q) and _finite(qd) and _finite(z)):
                     bad = NONFINITE
                     break
                 if stop_at_limits:
@@ -302,4 +355,6 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, t_out, nsub, method, flags,
         for i in range(n):
             q_state[b, i] = q[i]
             qd_state[b, i] = qd[i]
+        for j in range(nz):
+            z_state[b, j] = z[j]
     return -1

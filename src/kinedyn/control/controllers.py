@@ -134,6 +134,11 @@ class Controller:
         """The arrays of the compiled loop: ``(Kp, Kd, P, v0)``; None if it has no twin."""
         return None
 
+    def _adaptation(self):
+        """The adaptive law's gain ``Gamma`` ``(nz, nz)`` and the true parameters ``(nz,)``
+        (for ``V``) of the compiled loop; empty when there is no estimate."""
+        return np.zeros((0, 0)), np.zeros(0)
+
     def __repr__(self) -> str:
         return f"<{type(self).__name__} for {self.robot.name!r}>"
 
@@ -361,11 +366,12 @@ class SlotineLi(Controller):
 
     ``controller(t, q, qd)`` gives the torque with the initial estimate; a simulation
     integrates ``theta_hat`` with the state (``SimulationResult.theta_hat``), and
-    ``torque(t, q, qd, theta_hat)`` is the law at any estimate. It runs in the Python loops
-    (adaptive or fixed step), not in the compiled one.
+    ``torque(t, q, qd, theta_hat)`` is the law at any estimate. With a fixed-step method
+    the law, the regressor and the update run inside the compiled loop.
     """
 
     name = "slotine-li"
+    code = 5
 
     def __init__(self, robot, Lambda, K, Gamma, reference, theta0, *, tau_max=None):
         super().__init__(robot, reference, tau_max)
@@ -413,3 +419,10 @@ class SlotineLi(Controller):
     def Vdot(self, t, q, qd, z=None):
         _, s = self._parts(t, q, qd)
         return -_quad(self.K, s)
+
+    def _spec(self):
+        # The compiled loop's slots (control/_kernels.py): Kp = Lambda, Kd = K, P = Gamma^-1.
+        return self.Lambda, self.K, self.Gamma_inv, 0.0
+
+    def _adaptation(self):
+        return self.Gamma, self.theta

@@ -8,8 +8,9 @@ Two kinds of integrator:
 - fixed step (``"rk4"``, ``"semi-implicit-euler"``), for control loops at a sample rate. With
   no controller or a built-in one (PD, PD + gravity, computed torque, PD+) and a built-in
   trajectory, the whole loop is compiled (numba), batched over initial conditions and over
-  robots of one structure (Monte Carlo), shared among threads. Other controllers (a Python
-  callable, the adaptive Slotine-Li) run the same steps in Python.
+  robots of one structure (Monte Carlo), shared among threads; so is the adaptive
+  Slotine-Li, whose estimate is integrated with the state. A Python callable runs the same
+  steps in Python.
 """
 from __future__ import annotations
 
@@ -119,7 +120,7 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
             ``"rk4"`` or ``"semi-implicit-euler"``: fixed steps, ``substeps`` per output
             interval (the control law is evaluated at every stage; choose the step well
             below the closed loop's fastest time constant). Fixed steps with no controller
-            or a built-in non-adaptive one and a constant ``tau`` run compiled.
+            or a built-in one and a constant ``tau`` run compiled.
         rtol, atol: the adaptive integrator's tolerances.
         friction, armature: the plant includes the joints' friction and rotor inertia.
         joint_limits: ``"ignore"``, or ``"stop"``: end the run when a joint leaves its limits
@@ -243,13 +244,17 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
     if controller is None:
         ctrl, Kp, Kd, P, v0, ref, tmax = 0, np.zeros((n, n)), np.zeros((n, n)), \
             np.zeros((0, 0)), 0.0, constant(np.zeros(n)), np.full(n, np.inf)
+        Gam, theta, z0 = np.zeros((0, 0)), np.zeros(0), np.zeros(0)
     else:
         ctrl = controller.code
         Kp, Kd, P, v0 = controller._spec()
-        ref, tmax = controller.reference, controller.tau_max
+        Gam, theta = controller._adaptation()
+        ref, tmax, z0 = controller.reference, controller.tau_max, controller.z0
     B, T = Q0.shape[0], t.size
     shape = (B, T, n)
     oq, oqd, oqdd, otau = (np.full(shape, np.nan) for _ in range(4))
+    oz = np.full((B, T, z0.size), np.nan)
+    z_state = np.array(np.broadcast_to(z0, (B, z0.size)), dtype=np.float64, order="C")
     oE, oV, oVd = (np.full((B, T), np.nan) for _ in range(3))
     status = np.zeros(B, dtype=np.int64)
     t_stop = np.full(B, np.nan)
@@ -262,8 +267,8 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
         return np.array(x, dtype=np.float64, order="C")
 
     Jc, Gc = c(Jc), c(Gc)
-    args = (c(Kp), c(Kd), c(P), float(v0), c(ref.breaks), c(ref.coeffs), c(tau_ff), c(tmax),
-            c(lower), c(upper), bool(joint_limits == "stop"))
+    args = (c(Kp), c(Kd), c(P), float(v0), c(Gam), c(theta), c(ref.breaks), c(ref.coeffs),
+            c(tau_ff), c(tmax), c(lower), c(upper), bool(joint_limits == "stop"))
     tc = c(t)
     # A long run is cut into chunks so that a progress bar can move; the state carries over.
     steps = B * T * nsub
@@ -271,9 +276,10 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
     bounds = np.linspace(0, T, chunks + 1).astype(int)
     bar = _bar(progress and chunks > 1, T, f"simulate ({method}, {B} run{'s' * (B > 1)})")
     for k0, k1 in zip(bounds[:-1], bounds[1:]):
-        parallel_rows(K.simulate_rows, (Jc, Gc, Js, Gs, q_state, qd_state, tc, nsub, meth,
-                                        flags, ctrl, *args, int(k0), int(k1), oq, oqd, oqdd,
-                                        otau, oE, oV, oVd, status, t_stop), B, min_rows=1)
+        parallel_rows(K.simulate_rows, (Jc, Gc, Js, Gs, q_state, qd_state, z_state, tc, nsub,
+                                        meth, flags, ctrl, *args, int(k0), int(k1), oq, oqd,
+                                        oqdd, otau, oz, oE, oV, oVd, status, t_stop), B,
+                      min_rows=1)
         if bar is not None:
             bar.update(int(k1 - k0))
     if bar is not None:
@@ -289,10 +295,12 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
                    f"{(~ok).sum()} of {B} simulations stopped; first: "
                    f"{results[int(np.argmin(ok))]}")
         return SimulationResult(t, oq, oqd, oqdd, otau, oE, oV if has_v else None,
-                                oVd if has_v else None, None, ok, message, method, t_stop)
+                                oVd if has_v else None, oz if z0.size else None, ok, message,
+                                method, t_stop)
     return SimulationResult(t, oq[0], oqd[0], oqdd[0], otau[0], oE[0],
-                            oV[0] if has_v else None, oVd[0] if has_v else None, None,
-                            bool(ok[0]), results[0], method, float(t_stop[0]))
+                            oV[0] if has_v else None, oVd[0] if has_v else None,
+                            oz[0] if z0.size else None, bool(ok[0]), results[0], method,
+                            float(t_stop[0]))
 
 
 def _message(robot, status, t_stop, q) -> str:
