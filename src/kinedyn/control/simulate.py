@@ -236,8 +236,13 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
     from kinedyn.trajectory import constant
 
     n = robots[0].n
-    Js = np.stack([compiled(r).J for r in robots])  # fresh, writable
+    # Read-only like the robots' own arrays, so that the dynamics kernels the loop calls
+    # are the very specialisations the public functions use (numba types read-only arrays
+    # apart: writable copies compiled ABA, RNEA, ... a second time, 10 s on a cold start).
+    Js = np.stack([compiled(r).J for r in robots])
     Gs = np.stack([compiled(r).G for r in robots])
+    Js.setflags(write=False)
+    Gs.setflags(write=False)
     flags = (1 if armature else 0) | (2 if friction else 0)
     model = robots[0] if controller is None else controller.robot
     Jc, Gc = compiled(model).J, compiled(model).G
@@ -261,13 +266,17 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
     lower = np.array([-np.inf] * n) if joint_limits == "ignore" else robots[0].lower
     upper = np.array([np.inf] * n) if joint_limits == "ignore" else robots[0].upper
     q_state, qd_state = Q0.copy(), QD0.copy()
-    # Writable C-contiguous copies: numba types read-only arrays apart, and one signature
-    # means one compilation (and one disk-cache entry) for every controller.
+    # Writable C-contiguous copies of the controller's arrays: one signature means one
+    # compilation (and one disk-cache entry) for every controller.
     def c(x):
         return np.array(x, dtype=np.float64, order="C")
 
-    Jc, Gc = c(Jc), c(Gc)
-    args = (c(Kp), c(Kd), c(P), float(v0), c(Gam), c(theta), c(ref.breaks), c(ref.coeffs),
+    def ro(x):  # read-only, as a trajectory's own pieces (one pp_eval for both)
+        x = c(x)
+        x.setflags(write=False)
+        return x
+
+    args = (c(Kp), c(Kd), c(P), float(v0), c(Gam), c(theta), ro(ref.breaks), ro(ref.coeffs),
             c(tau_ff), c(tmax), c(lower), c(upper), bool(joint_limits == "stop"))
     tc = c(t)
     # A long run is cut into chunks so that a progress bar can move; the state carries over.
