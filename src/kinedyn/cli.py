@@ -387,9 +387,10 @@ def cmd_bench(args) -> None:
 def cmd_tour(args) -> None:
     from kinedyn import tour  # the tour builds every model: only for this command
 
-    for block in tour.sections():
-        print(block)
-        print()
+    with tour.prewarm():  # a second process compiles the later sections meanwhile
+        for block in tour.sections():
+            print(block)
+            print()
 
 
 # -- parser --------------------------------------------------------------------------------

@@ -2,6 +2,11 @@
 what kinedyn does. Each section returns text; the command line prints it."""
 from __future__ import annotations
 
+import contextlib
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from typing import Callable, Iterator
 
@@ -167,6 +172,66 @@ def control() -> str:
 
 SECTIONS: tuple[Callable[[], str], ...] = (models, kinematics, dynamics, inverse_kinematics,
                                            symbolic, identification, certificates, control)
+
+
+def _warm() -> None:
+    """The helper process of :func:`prewarm`: the sections from the last one back, their
+    text discarded (a failure here only means less is warm)."""
+    for section in reversed(SECTIONS[1:]):
+        with contextlib.suppress(Exception):
+            section()
+
+
+def _warm_already() -> bool:
+    """Whether the last section's loop is in the disk cache, for this source: then the
+    cache is warm and a helper would only compete for the cores."""
+    from kinedyn.control._kernels import simulate_rows
+
+    try:  # numba's cache index, which is empty when the source's stamp has changed
+        return bool(simulate_rows._cache._cache_file._load_index())
+    except Exception:  # another numba: assume cold
+        return False
+
+
+@contextlib.contextmanager
+def prewarm():
+    """Compile the tour's later sections in a second process while this one runs the first.
+
+    A first tour is mostly numba compiling kernels. With two cores or more, a helper
+    process runs the sections from the last one back (output discarded, figure written in
+    a temporary directory), so that their kernels are in numba's on-disk cache when this
+    process reaches them: it loads them instead of compiling. When the cache is already
+    warm (the last section's loop is cached) no helper starts; nor with one core, without a
+    writable cache, or with ``KINEDYN_TOUR_PREWARM=0``. The helper is stopped when the
+    block ends.
+    """
+    import numba
+
+    from kinedyn.kernels._jit import _fallback
+
+    if (os.environ.get("KINEDYN_TOUR_PREWARM", "1") == "0" or (os.cpu_count() or 1) < 2
+            or numba.config.DISABLE_JIT or _fallback.get("cache") is False or _warm_already()):
+        yield None
+        return
+    env = dict(os.environ, KINEDYN_NUM_THREADS="1", KINEDYN_TOUR_PREWARM="0")
+    with tempfile.TemporaryDirectory(prefix="kinedyn-tour-") as tmp:
+        try:
+            proc = subprocess.Popen([sys.executable, "-c",
+                                     "from kinedyn.tour import _warm; _warm()"], cwd=tmp,
+                                    env=env, stdin=subprocess.DEVNULL,
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        except OSError:
+            proc = None
+        try:
+            yield proc
+        finally:
+            if proc is not None and proc.poll() is None:
+                proc.terminate()
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
 
 
 def sections() -> Iterator[str]:
