@@ -79,9 +79,10 @@ def kernel(fn=None, *, fastmath: bool = True, nogil: bool = False, inline: bool 
     """``numba.njit(cache=True)`` with FMA contraction (``fastmath=False``: none), falling
     back as the module docstring says when no cache location is writable.
 
-    ``inline=True`` inlines the function into its callers at numba's level: for the small
-    accessors called with constant column offsets, which numba would otherwise compile
-    once per offset (each a literal type).
+    ``inline=True`` inlines the function into its callers at numba's level, where it is
+    typed anew at every call site: only for a few helpers whose inlining LLVM misses (the
+    regressor's ``_spread``). Constant arguments need no inlining (see
+    :class:`LayerDispatcher`).
     """
     def wrap(f):
         # error_model="numpy": a division by zero gives inf or NaN (the kernels guard their

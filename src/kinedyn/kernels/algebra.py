@@ -227,30 +227,30 @@ def force_out(X, f):
 
 # --- rows of scratch and packed arrays -----------------------------------------------
 
-@kernel(inline=True)
+@kernel
 def row6(W, i, c):
     return (W[i, c], W[i, c + 1], W[i, c + 2], W[i, c + 3], W[i, c + 4], W[i, c + 5])
 
 
-@kernel(inline=True)
+@kernel
 def row10(W, i, c):
     return (W[i, c], W[i, c + 1], W[i, c + 2], W[i, c + 3], W[i, c + 4], W[i, c + 5],
             W[i, c + 6], W[i, c + 7], W[i, c + 8], W[i, c + 9])
 
 
-@kernel(inline=True)
+@kernel
 def row12(W, i, c):
     return (W[i, c], W[i, c + 1], W[i, c + 2], W[i, c + 3], W[i, c + 4], W[i, c + 5],
             W[i, c + 6], W[i, c + 7], W[i, c + 8], W[i, c + 9], W[i, c + 10], W[i, c + 11])
 
 
-@kernel(inline=True)
+@kernel
 def put6(W, i, c, x):
     W[i, c], W[i, c + 1], W[i, c + 2] = x[0], x[1], x[2]
     W[i, c + 3], W[i, c + 4], W[i, c + 5] = x[3], x[4], x[5]
 
 
-@kernel(inline=True)
+@kernel
 def put12(W, i, c, x):
     for k in range(12):
         W[i, c + k] = x[k]
