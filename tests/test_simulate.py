@@ -201,6 +201,44 @@ def test_joint_limits_stop_the_run_and_say_where():
     assert free.success and np.abs(free.q).max() > 0.5
 
 
+def test_joint_limits_clamp_holds_the_arm_at_its_stops():
+    """Hard inelastic stops: the hanging arm falls onto its limits and rests there; nothing
+    passes a limit, the velocity into a stop is zero there, the energy only drops; compiled
+    and Python loops agree; adaptive integrators refuse."""
+    import sys
+
+    S = sys.modules["kinedyn.control.simulate"]
+    arm = kd.models.planar2r()
+    arm = arm.replace(joints=tuple(j.__class__(**{**j.__dict__, "lower": -0.5, "upper": 0.5})
+                                   for j in arm.joints))
+    t = np.linspace(0.0, 3.0, 301)
+    for method in ("rk4", "semi-implicit-euler"):
+        res = simulate(arm, [0.0, 0.0], [0.0, 0.0], t, method=method, substeps=5,
+                       joint_limits="clamp")
+        assert res.success
+        assert np.all(np.abs(res.q) <= 0.5)
+        at = np.isclose(np.abs(res.q), 0.5, rtol=0, atol=1e-15)
+        assert at.any()                                   # it reached a stop ...
+        assert np.all(res.qd[at] * np.sign(res.q[at]) <= 0.0)  # ... and does not push on
+        # free motion, only the stops act: they take energy; resting on them, the steps
+        # chatter, which returns energy of the order of the step (first order: a tenth of
+        # it with a step ten times shorter)
+        assert res.energy[-1] < res.energy[0] - 1.0
+        rise = np.diff(res.energy).max()
+        assert rise < 5e-3
+        fine = simulate(arm, [0.0, 0.0], [0.0, 0.0], t, method=method, substeps=50,
+                        joint_limits="clamp")
+        assert np.diff(fine.energy).max() < 0.2 * rise
+        slow = S._python_run(arm, np.zeros(2), np.zeros(2), t, None, None, np.zeros(2),
+                             method, 1e-8, 1e-10, 5, False, False, "clamp", False)
+        np.testing.assert_allclose(res.q, slow.q, atol=1e-12)
+        np.testing.assert_allclose(res.qd, slow.qd, atol=1e-10)
+    # the first joint ends on a stop (gravity pulls the arm down, past q1 = -0.5)
+    assert res.q[-1, 0] == -0.5
+    with pytest.raises(kd.ArgumentError, match="fixed-step"):
+        simulate(arm, [0.0, 0.0], [0.0, 0.0], t, joint_limits="clamp")
+
+
 def test_friction_dissipates_and_armature_is_conserved():
     puma = kd.models.puma560(motor=True)
     t = np.linspace(0.0, 2.0, 2001)
@@ -322,6 +360,12 @@ def test_cli_simulate(tmp_path, capsys):
     assert "non-increasing" in out and str(png) in out and str(gif) in out
     from PIL import Image
     assert Image.open(png).size[0] > 100 and Image.open(gif).n_frames == 8
+    # hard stops from the command line: panda's joint 4 has upper limit -0.0698 rad
+    assert cli.main(["simulate", "panda", "--to", "0", "0", "0", "0.5", "0", "1", "0",
+                     "--duration", "1", "--joint-limits", "clamp", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["success"]
+    assert data["q_final"][3] <= kd.models.load("panda").upper[3] + 1e-12
 
 
 def test_cli_simulate_errors(capsys):

@@ -30,6 +30,9 @@ def register(sub, model_arg) -> None:
                    help="closed-loop bandwidth of the default gains [rad/s] (default 8)")
     s.add_argument("--kp", type=float, nargs="+", help="Kp: one value, or one per joint")
     s.add_argument("--kd", type=float, nargs="+", help="Kd: one value, or one per joint")
+    s.add_argument("--joint-limits", choices=("ignore", "stop", "clamp"), default="ignore",
+                   help="the model's joint limits: ignore them (default), stop the run when "
+                   "a joint leaves them, or clamp (hard inelastic stops)")
     s.add_argument("--plot", metavar="FILE",
                    help="write a figure (q, tau, V) to FILE (.png, .pdf, .svg)")
     s.add_argument("--animate", metavar="FILE", help="write an animation (.gif or .html)")
@@ -89,7 +92,8 @@ def run(args) -> None:
                                                                                 Kd, ref)
     t = np.linspace(0.0, args.duration, steps + 1)
     t0 = time.perf_counter()
-    res = simulate(robot, q0, np.zeros(n), t, ctl, method="rk4", progress=not args.json)
+    res = simulate(robot, q0, np.zeros(n), t, ctl, method="rk4", progress=not args.json,
+                   joint_limits=args.joint_limits)
     elapsed = time.perf_counter() - t0
     good = np.flatnonzero(np.isfinite(res.V))
     rise = float(np.max(np.diff(res.V[good]))) if good.size > 1 else float("nan")

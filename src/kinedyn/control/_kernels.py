@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 from kinedyn.compiled import C_ARMATURE
-from kinedyn.dynamics._kernels import aba, coriolis, gravity, kinetic, potential, rnea
+from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, potential, rnea
 from kinedyn.dynamics._regressor_kernels import SLOTINE, regressor
 from kinedyn.kernels._jit import kernel
 from kinedyn.trajectory._pp import pp_eval
@@ -46,6 +46,7 @@ njit = kernel  # FMA contraction, cached, never failing at import (kinedyn.kerne
 
 NONE, PD, PD_GRAVITY, COMPUTED_TORQUE, PD_PLUS, SLOTINE_LI = 0, 1, 2, 3, 4, 5
 RK4, SEMI_IMPLICIT_EULER = 0, 1
+IGNORE_LIMITS, STOP_AT_LIMITS, CLAMP_AT_LIMITS = 0, 1, 2
 ARMATURE = 1
 NONFINITE = -1000
 
@@ -139,6 +140,87 @@ def _finite(x):
 
 
 @njit
+def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
+    """Hard, inelastic stops. A joint past a limit is put back on it. The joints on a stop
+    and moving into it (the set ``A``) are stopped by impulses on them alone: the new
+    velocity is the one nearest the old in the kinetic metric with ``qd_A = 0``, so the
+    free joints ``F`` get ``qd_F += M_FF^-1 M_FA qd_A`` and kinetic energy is only lost.
+    ``A`` grows while another joint is then moving into its stop. ``M`` ``(n, n)``, ``L``
+    ``(n, 2 n)``, ``idx`` (int, ``n``) and ``b`` ``(n,)`` scratch."""
+    n = q.shape[0]
+    for i in range(n):
+        if q[i] < lower[i]:
+            q[i] = lower[i]
+        elif q[i] > upper[i]:
+            q[i] = upper[i]
+    for i in range(n):
+        idx[i] = 0  # 1: in A
+    have_M = False
+    for _ in range(n):
+        grew = False
+        for i in range(n):
+            if idx[i] == 0 and ((q[i] <= lower[i] and qd[i] < 0.0)
+                                or (q[i] >= upper[i] and qd[i] > 0.0)):
+                idx[i] = 1
+                grew = True
+        if not grew:
+            return
+        if not have_M:
+            crba(J, G, q, flags & ARMATURE, M)
+            have_M = True
+        # the free joints, compacted: L[0:m, 0:m] = M_FF, b = M_FA qd_A
+        m = 0
+        for f in range(n):
+            if idx[f] == 0:
+                acc = 0.0
+                for a in range(n):
+                    if idx[a] == 1:
+                        acc += M[f, a] * qd[a]
+                b[m] = acc
+                k = 0
+                for g in range(n):
+                    if idx[g] == 0:
+                        L[m, k] = M[f, g]
+                        k += 1
+                m += 1
+        # b <- M_FF^-1 b by Cholesky (M_FF is a principal block of M: positive definite)
+        ok = True
+        for j in range(m):
+            d = L[j, j]
+            for k in range(j):
+                d -= L[j, k] * L[j, k]
+            if not d > 0.0:
+                ok = False
+                break
+            d = np.sqrt(d)
+            L[j, j] = d
+            for i in range(j + 1, m):
+                x = L[i, j]
+                for k in range(j):
+                    x -= L[i, k] * L[j, k]
+                L[i, j] = x / d
+        if ok:
+            for i in range(m):
+                x = b[i]
+                for k in range(i):
+                    x -= L[i, k] * b[k]
+                b[i] = x / L[i, i]
+            for i in range(m - 1, -1, -1):
+                x = b[i]
+                for k in range(i + 1, m):
+                    x -= L[k, i] * b[k]
+                b[i] = x / L[i, i]
+        m = 0
+        for i in range(n):
+            if idx[i] == 1:
+                qd[i] = 0.0
+            else:
+                if ok:
+                    qd[i] += b[m]
+                m += 1
+
+
+@njit
 def _deriv(ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max,
            Cm, R, Y, ys, tau, qdd, zd):
     """``qdd`` (and ``zd``) under the controller's torque ``tau``; 0, ``i + 1`` for a
@@ -224,12 +306,14 @@ def _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam, th
 @kernel(nogil=True)
 def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, method, flags, ctrl,
                   Kp, Kd, P, v0, Gam, theta, breaks, coeffs, tau_ff, tau_max, lower, upper,
-                  stop_at_limits, k0, k1, oq, oqd, oqdd, otau, oz, oE, oV, oVd, status, t_stop,
+                  limit_mode, k0, k1, oq, oqd, oqdd, otau, oz, oE, oV, oVd, status, t_stop,
                   start, stop):
     """Simulations ``start <= b < stop``: record outputs ``k0 <= k < k1`` and integrate
     from each to the next. The plant of
     simulation ``b`` is ``Js[b % len(Js)]`` (one robot, or a stack: Monte Carlo); the
     controller's model is ``Jc, Gc`` throughout (V and Vdot are the controller's too).
+    ``limit_mode``: ignore the limits ``lower, upper``, stop at them (status ``j + 1``), or
+    clamp at them after each step (:func:`_clamp`, on the plant's mass matrix).
 
     ``q_state, qd_state`` ``(B, n)`` and ``z_state`` ``(B, nz)`` (the adaptive estimate;
     ``nz = 0`` for the other controllers) hold each simulation's state at output ``k0`` and
@@ -251,6 +335,9 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
         G = Gs[r]
         W = np.empty((1, 1))  # the energies' output
         Cm = np.empty((n, n))
+        Lc = np.empty((n, 2 * n))
+        ic = np.empty(n, dtype=np.int64)
+        bc = np.empty(n)
         R = np.empty((6, n))
         Y = np.empty((n, nz))
         ys = np.empty(nz)
@@ -341,13 +428,15 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
                 if not (_finite(q) and _finite(qd) and _finite(z)):
                     bad = NONFINITE
                     break
-                if stop_at_limits:
+                if limit_mode == STOP_AT_LIMITS:
                     for i in range(n):
                         if q[i] < lower[i] or q[i] > upper[i]:
                             bad = i + 1
                             break
                     if bad:
                         break
+                elif limit_mode == CLAMP_AT_LIMITS:
+                    _clamp(J, G, flags, q, qd, lower, upper, Cm, Lc, ic, bc)
             if bad != 0:
                 status[b] = bad
                 t_stop[b] = ts + h

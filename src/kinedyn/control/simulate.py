@@ -25,7 +25,7 @@ __all__ = ["simulate", "SimulationResult"]
 
 FIXED = {"rk4": 0, "semi-implicit-euler": 1}
 ADAPTIVE = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
-LIMITS = ("ignore", "stop")
+LIMITS = ("ignore", "stop", "clamp")
 
 
 @dataclass
@@ -123,8 +123,14 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
             or a built-in one and a constant ``tau`` run compiled.
         rtol, atol: the adaptive integrator's tolerances.
         friction, armature: the plant includes the joints' friction and rotor inertia.
-        joint_limits: ``"ignore"``, or ``"stop"``: end the run when a joint leaves its limits
-            (``success`` False, the message names the joint and the time).
+        joint_limits: ``"ignore"``; ``"stop"``: end the run when a joint leaves its limits
+            (``success`` False, the message names the joint and the time); ``"clamp"``
+            (fixed-step methods): hard, inelastic stops: after each step a joint past a
+            limit is put back on it, and the joints on a stop moving into it are stopped by
+            impulses on them alone (the velocity nearest the old one in the kinetic metric
+            with theirs zero: the other joints' velocities change with it, and kinetic
+            energy is only lost). First order in the step: resting on a stop, the steps
+            chatter and return energy of the order of the step.
         progress: show a progress bar (tqdm) on a long run.
 
     Returns:
@@ -165,6 +171,11 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
     if joint_limits not in LIMITS:
         raise ArgumentError("joint_limits", joint_limits,
                             f"joint_limits must be one of {LIMITS}, given {joint_limits!r}")
+    if joint_limits == "clamp" and method not in FIXED:
+        raise ArgumentError("joint_limits", joint_limits,
+                            f"joint_limits='clamp' needs a fixed-step method ({tuple(FIXED)}): "
+                            f"an adaptive integrator cannot step across a hard stop, given "
+                            f"method={method!r}")
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
         raise ArgumentError("substeps", substeps, f"substeps must be an int >= 1, given "
                             f"{substeps!r}")
@@ -277,7 +288,7 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
         return x
 
     args = (c(Kp), c(Kd), c(P), float(v0), c(Gam), c(theta), ro(ref.breaks), ro(ref.coeffs),
-            c(tau_ff), c(tmax), c(lower), c(upper), bool(joint_limits == "stop"))
+            c(tau_ff), c(tmax), c(lower), c(upper), LIMITS.index(joint_limits))
     tc = c(t)
     # A long run is cut into chunks so that a progress bar can move; the state carries over.
     steps = B * T * nsub
@@ -352,6 +363,34 @@ def _step(rhs, method, ts, h, x, n):
     return x
 
 
+def _clamp(robot, armature, x, n, lo, hi):
+    """The state with hard, inelastic stops applied, as the compiled loop's ``_clamp``:
+    joints past their limits put back on them; the set ``A`` of joints on a stop moving
+    into it stopped by impulses on them alone (``qd_A = 0``, ``qd_F += M_FF^-1 M_FA
+    qd_A``), ``A`` grown while another joint then moves into its stop."""
+    from kinedyn.dynamics import mass_matrix
+
+    if not ((x[:n] < lo) | (x[:n] > hi)).any():
+        return x
+    x = x.copy()
+    q, qd = x[:n], x[n:2 * n]
+    np.clip(q, lo, hi, out=q)
+    A = np.zeros(n, dtype=bool)
+    M = None
+    for _ in range(n):
+        into = ~A & (((q <= lo) & (qd < 0)) | ((q >= hi) & (qd > 0)))
+        if not into.any():
+            break
+        A |= into
+        if M is None:
+            M = mass_matrix(robot, q, armature=armature)
+        F = ~A
+        if F.any():
+            qd[F] += np.linalg.solve(M[np.ix_(F, F)], M[np.ix_(F, A)] @ qd[A])
+        qd[A] = 0.0
+    return x
+
+
 def _python_run(robot, q0, qd0, t, controller, tau_fn, tau_ff, method, rtol, atol, nsub,
                 friction, armature, joint_limits, progress):
     from kinedyn.control.controllers import Controller
@@ -398,6 +437,8 @@ def _python_run(robot, q0, qd0, t, controller, tau_fn, tau_ff, method, rtol, ato
                 if joint_limits == "stop" and (np.any(x[:n] < lo) or np.any(x[:n] > hi)):
                     status, t_stop = 1 + int(np.argmax((x[:n] < lo) | (x[:n] > hi))), ts + h
                     break
+                if joint_limits == "clamp":
+                    x = _clamp(robot, armature, x, n, lo, hi)
             if status:
                 break
             X[k + 1] = x
