@@ -11,7 +11,8 @@ at 1 kHz (10 000 RK4 steps, 4 gravity + ABA evaluations each):
 
 Both runs are checked to end at the same state before they are timed. Then a batch of 1000
 such simulations (random initial configurations, outputs at 100 Hz) in one call: time
-per simulation. The ratio column is kinedyn / anchor (below 1: kinedyn faster).
+per simulation. And the adaptive Slotine-Li law over 2 s, compiled, against the same RK4
+steps in kinedyn's Python loop. The ratio column is kinedyn / anchor (below 1: kinedyn faster).
 """
 from __future__ import annotations
 
@@ -95,6 +96,29 @@ def run(quick: bool = False) -> list[dict]:
     assert np.allclose(r100.q[-1], qp, atol=1e-9)
     rows.append(row("puma560", f"RK4 PD+g {t_end:g} s @1kHz", "out 100 Hz", best100 * 1e6,
                     "pinocchio", anchor * 1e6))
+
+    # The adaptive law (regressor, update, estimate integrated with the state) compiled,
+    # against the same steps in kinedyn's Python loop (what ran it before it was compiled).
+    from kinedyn import trajectory
+    from kinedyn.control import SlotineLi
+    sim_module = sys.modules["kinedyn.control.simulate"]
+    theta0 = robot.inertial_parameters() * 1.3
+    sl = SlotineLi(robot, 6.0, 8 * m, 2.0 * (np.abs(theta0) + 1e-3),
+                   trajectory.quintic(q0, q_des, 1.0), theta0)
+    t_sl = t100[:int((len(t100) - 1) * (0.1 if quick else 0.2)) + 1]  # 2 s (1 s quick)
+    simulate(robot, q0, qd0, t_sl[:3], sl, method="rk4", substeps=10)
+    best_sl = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        a = simulate(robot, q0, qd0, t_sl, sl, method="rk4", substeps=10)
+        best_sl = min(best_sl, time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    b = sim_module._python_run(robot, q0, qd0, t_sl, sl, None, np.zeros(robot.n), "rk4", 1e-8,
+                               1e-10, 10, False, False, "ignore", False)
+    python_sl = time.perf_counter() - t0
+    assert np.allclose(a.theta_hat, b.theta_hat, rtol=1e-9, atol=1e-9)
+    rows.append(row("puma560", f"RK4 Slotine-Li {t_sl[-1]:g} s @1kHz", "out 100 Hz",
+                    best_sl * 1e6, "kinedyn Python loop", python_sl * 1e6))
 
     B = 100 if quick else 1000
     rng = np.random.default_rng(0)
