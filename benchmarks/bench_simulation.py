@@ -53,6 +53,51 @@ def _pin_rk4(model, data, q, qd, Kp, Kd, q_des, h, steps):
     return q, qd
 
 
+def _floor(robot, steps: int) -> dict:
+    """The floor under the compiled loop: 4 steps x (ABA, gravity) called from a bare numba
+    RK4 loop, no controller, no recording [us a step]. Only its cost matters: the positions
+    advance by Euler (one line less than RK4's)."""
+    import numba
+
+    from kinedyn.compiled import compiled
+    from kinedyn.dynamics._kernels import aba, gravity
+
+    @numba.njit
+    def rk4(J, G, q, qd, N, h, with_g):
+        n = q.shape[0]
+        k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        qa, va, g, tau = np.empty(n), np.empty(n), np.empty(n), np.zeros(n)
+        for _ in range(N):
+            for s in range(4):
+                c = 0.0 if s == 0 else (0.5 if s < 3 else 1.0)
+                kp = k1 if s == 1 else (k2 if s == 2 else k3)
+                for i in range(n):
+                    qa[i] = q[i] + c * h * qd[i]
+                    va[i] = qd[i] + c * h * kp[i] if s > 0 else qd[i]
+                if with_g:
+                    gravity(J, G, qa, 0, g)
+                    for i in range(n):
+                        tau[i] = g[i]
+                aba(J, G, qa, va, tau, 0, k1 if s == 0 else (k2 if s == 1 else
+                                                             (k3 if s == 2 else k4)))
+            for i in range(n):
+                q[i] += h * qd[i]
+                qd[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        return q
+
+    c = compiled(robot)
+    out = {"robot": robot.name, "what": "floor: bare RK4 loop"}
+    for key, wg in (("aba_us_per_step", False), ("aba_gravity_us_per_step", True)):
+        rk4(c.J, c.G, np.zeros(robot.n), np.zeros(robot.n), 2, 1e-3, wg)
+        best = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            rk4(c.J, c.G, np.zeros(robot.n), np.zeros(robot.n), steps, 1e-3, wg)
+            best = min(best, time.perf_counter() - t0)
+        out[key] = best / steps * 1e6
+    return out
+
+
 def run(quick: bool = False) -> list[dict]:
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
     from pin_oracle import to_pinocchio  # imports pinocchio: no anchor, no benchmark
@@ -132,6 +177,7 @@ def run(quick: bool = False) -> list[dict]:
                     anchor * 1e6))
     rows.append({"robot": "puma560", "what": f"batch of {B}", "total_s": dt,
                  "sims_per_s": B / dt, "steps_per_s": B * steps / dt})
+    rows.append(_floor(robot, steps))
     return rows
 
 
