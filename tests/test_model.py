@@ -425,3 +425,36 @@ def test_robot_text_fields_and_lumped_pairs_are_validated():
     with pytest.raises(kd.ModelError, match="configuration 'up' must have shape \\(2,\\)"):
         r.replace(configurations={"up": [1.0]})
     assert r.replace(configurations={"up": [0.0, 1.0]}).configurations["up"][1] == 1.0
+
+
+def _mass_matrix_in_child(robot):
+    import kinedyn
+
+    return kinedyn.mass_matrix(robot, np.full(robot.n, 0.3))
+
+
+def test_robot_pickles_for_processes_and_deepcopy():
+    """A Robot goes to other processes (multiprocessing, dask) and through copy.deepcopy:
+    its fields, named configurations and results are those of the original."""
+    import copy
+    import pickle
+    from concurrent.futures import ProcessPoolExecutor
+
+    robot = kd.models.load("puma560")
+    for other in (pickle.loads(pickle.dumps(robot)), copy.deepcopy(robot)):
+        from kinedyn.compiled import compiled
+
+        assert other is not robot and str(other) == str(robot)
+        np.testing.assert_array_equal(compiled(other).J, compiled(robot).J)
+        np.testing.assert_array_equal(compiled(other).G, compiled(robot).G)
+        assert list(other.configurations) == list(robot.configurations)
+        for k, q in robot.configurations.items():
+            np.testing.assert_array_equal(other.configurations[k], q)
+            assert not other.configurations[k].flags.writeable
+        np.testing.assert_array_equal(kd.rnea(other, *(np.full((3, 6), 0.2),) * 3),
+                                      kd.rnea(robot, *(np.full((3, 6), 0.2),) * 3))
+    sym = pickle.loads(pickle.dumps(kd.models.planar2r(symbolic=True)))
+    assert sym.is_symbolic
+    with ProcessPoolExecutor(1) as pool:
+        M = pool.submit(_mass_matrix_in_child, robot).result(timeout=300)
+    np.testing.assert_array_equal(M, kd.mass_matrix(robot, np.full(6, 0.3)))

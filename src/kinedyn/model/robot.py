@@ -31,7 +31,7 @@ import dataclasses
 import difflib
 import html
 import types
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -329,6 +329,13 @@ class Robot:
         set_("tool", frozen_pose(self.tool, "tool", f"robot {self.name!r}", self.name))
         set_("configurations", self._named_configurations(self.configurations))
         set_("_cache", {})
+
+    def __reduce__(self):
+        # Pickled by its fields (the read-only configurations as a plain dict, no cache):
+        # for multiprocessing, dask and copy.deepcopy; unpickling validates it again.
+        kwargs = {f.name: getattr(self, f.name) for f in fields(self)}
+        kwargs["configurations"] = dict(self.configurations)
+        return (_rebuild, (type(self), kwargs))
 
     def _named_configurations(self, given: Any) -> Mapping[str, np.ndarray]:
         if not isinstance(given, Mapping):
@@ -678,3 +685,8 @@ def _model_names() -> list[str]:
     from kinedyn import models
 
     return models.names()
+
+
+def _rebuild(cls, kwargs: dict) -> "Robot":
+    """A pickled :class:`Robot` made again from its fields (``Robot.__reduce__``)."""
+    return cls(**kwargs)
