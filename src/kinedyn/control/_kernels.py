@@ -40,6 +40,7 @@ from kinedyn.compiled import C_ARMATURE
 from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, potential, rnea
 from kinedyn.dynamics._regressor_kernels import SLOTINE, regressor
 from kinedyn.kernels._jit import kernel
+from kinedyn.kernels.algebra import cholesky_solve
 from kinedyn.trajectory._pp import pp_eval
 
 njit = kernel  # FMA contraction, cached, never failing at import (kinedyn.kernels._jit)
@@ -183,33 +184,8 @@ def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
                         L[m, k] = M[f, g]
                         k += 1
                 m += 1
-        # b <- M_FF^-1 b by Cholesky (M_FF is a principal block of M: positive definite)
-        ok = True
-        for j in range(m):
-            d = L[j, j]
-            for k in range(j):
-                d -= L[j, k] * L[j, k]
-            if not d > 0.0:
-                ok = False
-                break
-            d = np.sqrt(d)
-            L[j, j] = d
-            for i in range(j + 1, m):
-                x = L[i, j]
-                for k in range(j):
-                    x -= L[i, k] * L[j, k]
-                L[i, j] = x / d
-        if ok:
-            for i in range(m):
-                x = b[i]
-                for k in range(i):
-                    x -= L[i, k] * b[k]
-                b[i] = x / L[i, i]
-            for i in range(m - 1, -1, -1):
-                x = b[i]
-                for k in range(i + 1, m):
-                    x -= L[k, i] * b[k]
-                b[i] = x / L[i, i]
+        # b <- M_FF^-1 b (M_FF is a principal block of M: positive definite)
+        ok = cholesky_solve(L, b, m)
         m = 0
         for i in range(n):
             if idx[i] == 1:

@@ -254,3 +254,34 @@ def put6(W, i, c, x):
 def put12(W, i, c, x):
     for k in range(12):
         W[i, c + k] = x[k]
+
+
+# --- small dense linear algebra --------------------------------------------------------
+
+@kernel(fastmath=False)  # as the numerical IK that solves with it, no FMA contraction
+def cholesky_solve(A, b, k):
+    """Solve ``A x = b`` in place (``b`` becomes ``x``) for s.p.d. ``A[:k, :k]``; False if not."""
+    for j in range(k):
+        d = A[j, j]
+        for p in range(j):
+            d -= A[j, p] * A[j, p]
+        if not d > 0.0:
+            return False
+        d = sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, k):
+            s = A[i, j]
+            for p in range(j):
+                s -= A[i, p] * A[j, p]
+            A[i, j] = s / d
+    for i in range(k):  # L z = b
+        s = b[i]
+        for p in range(i):
+            s -= A[i, p] * b[p]
+        b[i] = s / A[i, i]
+    for i in range(k - 1, -1, -1):  # L^T x = z
+        s = b[i]
+        for p in range(i + 1, k):
+            s -= A[p, i] * b[p]
+        b[i] = s / A[i, i]
+    return True

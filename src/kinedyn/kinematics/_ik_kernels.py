@@ -19,7 +19,7 @@ import numpy as np
 
 from kinedyn.compiled import C_KIND, REVOLUTE
 from kinedyn.kernels._jit import kernel
-from kinedyn.kernels.algebra import log_so3
+from kinedyn.kernels.algebra import cholesky_solve, log_so3
 from kinedyn.kinematics._kernels import fk_jacobian
 
 njit = kernel(fastmath=False)
@@ -118,35 +118,6 @@ def max_diag(Jw, m, n):
             s += Jw[r, p] * Jw[r, p]
         big = max(big, s)
     return big
-
-
-@njit
-def cholesky_solve(A, b, k):
-    """Solve ``A x = b`` in place (``b`` becomes ``x``) for s.p.d. ``A[:k, :k]``; False if not."""
-    for j in range(k):
-        d = A[j, j]
-        for p in range(j):
-            d -= A[j, p] * A[j, p]
-        if not d > 0.0:
-            return False
-        d = sqrt(d)
-        A[j, j] = d
-        for i in range(j + 1, k):
-            s = A[i, j]
-            for p in range(j):
-                s -= A[i, p] * A[j, p]
-            A[i, j] = s / d
-    for i in range(k):  # L z = b
-        s = b[i]
-        for p in range(i):
-            s -= A[i, p] * b[p]
-        b[i] = s / A[i, i]
-    for i in range(k - 1, -1, -1):  # L^T x = z
-        s = b[i]
-        for p in range(i + 1, k):
-            s -= A[p, i] * b[p]
-        b[i] = s / A[i, i]
-    return True
 
 
 @njit
