@@ -366,6 +366,7 @@ def test_cli_simulate(tmp_path, capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["success"]
     assert data["q_final"][3] <= kd.models.load("panda").upper[3] + 1e-12
+    assert data["joints_at_stops"] == ["panda_joint4"]
 
 
 def test_cli_simulate_errors(capsys):

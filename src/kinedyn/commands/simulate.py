@@ -117,6 +117,13 @@ def run(args) -> None:
              f"  error q* - q = {cli._fmt(err)}  (norm {np.linalg.norm(err):.3g})",
              f"  V: {res.V[0]:.6g} -> {res.V[good[-1]]:.6g}; largest step-to-step increase "
              f"{rise:.3g} ({verdict})"]
+    if args.joint_limits == "clamp":
+        hit = [robot.joints[i].name for i in range(n)
+               if np.any(res.q[:, i] <= robot.lower[i]) or np.any(res.q[:, i] >= robot.upper[i])]
+        data["joints_at_stops"] = hit
+        if hit:
+            lines.append(f"  hard stops held joint{'s' * (len(hit) > 1)} {', '.join(hit)}: "
+                         "their impulses are outside the Lyapunov proof, so V may rise")
     if args.controller == "pd":
         pred = ctl.q_des - ctl.equilibrium
         data["predicted_error"] = pred.tolist()
