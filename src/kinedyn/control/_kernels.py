@@ -323,17 +323,17 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
         qd = qd_state[b].copy()
         z = z_state[b].copy()
         tau = np.empty(n)
-        # RK4's stage states and slopes: k1..k3 kept, k4 in acc (and zacc)
-        qa, va, za = np.empty(n), np.empty(n), np.empty(nz)
-        k1q, k1v, k1z = np.empty(n), np.empty(n), np.empty(nz)
-        k2q, k2v, k2z = np.empty(n), np.empty(n), np.empty(nz)
-        k3q, k3v, k3z = np.empty(n), np.empty(n), np.empty(nz)
-        acc, zacc = np.empty(n), np.empty(nz)
+        # The stages' slopes: row j of Kq (the stage's velocity), Kv (its acceleration) and
+        # Kz (its estimate's rate); row 0 is f at the step's start. qa, za: stage states.
+        Kq, Kv, Kz = np.empty((4, n)), np.empty((4, n)), np.empty((4, nz))
+        qa, za = np.empty(n), np.empty(nz)
+        stages = 1 if method == SEMI_IMPLICIT_EULER else 4
         for k in range(k0, k1):
             t = t_out[k]
+            # the record leaves f at this output's state in row 0 (no second evaluation)
             st = _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam,
-                         theta, breaks, coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, acc,
-                         zacc, lv, oq, oqd, oqdd, otau, oz, oE, oV, oVd)
+                         theta, breaks, coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, Kv[0],
+                         Kz[0], lv, oq, oqd, oqdd, otau, oz, oE, oV, oVd)
             if st != 0:
                 status[b] = -st if st > 0 else NONFINITE
                 t_stop[b] = t
@@ -344,60 +344,51 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
             bad = 0
             for s in range(nsub):
                 ts = t + s * h
-                if method == SEMI_IMPLICIT_EULER:
-                    # At s = 0 the output just recorded left f(x) in acc: no second call.
-                    if s > 0:
-                        st = _deriv(ctrl, Jc, Gc, J, G, ts, q, qd, z, flags, Kp, Kd, Gam,
-                                    breaks, coeffs, tau_ff, tau_max, Cm, R, Y, ys, tau, acc,
-                                    zacc)
-                    for j in range(nz):
-                        z[j] += h * zacc[j]
-                    for i in range(n):
-                        qd[i] += h * acc[i]
-                        q[i] += h * qd[i]
-                else:
-                    # k1 = f(x), k2 = f(x + h/2 k1), k3 = f(x + h/2 k2), k4 = f(x + h k3)
-                    if s > 0:
-                        st = _deriv(ctrl, Jc, Gc, J, G, ts, q, qd, z, flags, Kp, Kd, Gam,
-                                    breaks, coeffs, tau_ff, tau_max, Cm, R, Y, ys, tau, k1v,
-                                    k1z)
+                # RK4: stage j at x + c_j h k_{j-1} (c = 0, 1/2, 1/2, 1); Euler: stage 0 only
+                for j in range(stages):
+                    va = Kq[j]
+                    if j == 0:
+                        for i in range(n):
+                            qa[i] = q[i]
+                            va[i] = qd[i]
+                        for i in range(nz):
+                            za[i] = z[i]
+                        if s == 0:
+                            continue
+                        tj = ts
+                    else:
+                        c = 0.5 * h if j < 3 else h
+                        for i in range(n):
+                            qa[i] = q[i] + c * Kq[j - 1, i]
+                            va[i] = qd[i] + c * Kv[j - 1, i]
+                        for i in range(nz):
+                            za[i] = z[i] + c * Kz[j - 1, i]
+                        tj = ts + (0.5 * h if j < 3 else h)
+                    # the one evaluation of the closed loop, f(t, x) -> (Kv[j], Kz[j])
+                    if not (_finite(qa) and _finite(va) and _finite(za)):
+                        st = -1
+                        break
+                    control(ctrl, Jc, Gc, tj, qa, va, za, Kp, Kd, Gam, breaks, coeffs, tau_ff,
+                            tau_max, Cm, R, Y, ys, tau, Kz[j])
+                    st = aba(J, G, qa, va, tau, flags, Kv[j])
+                    if st != 0:
+                        break
+                if st == 0:
+                    if method == SEMI_IMPLICIT_EULER:
+                        for i in range(nz):
+                            z[i] += h * Kz[0, i]
+                        for i in range(n):
+                            qd[i] += h * Kv[0, i]
+                            q[i] += h * qd[i]
                     else:
                         for i in range(n):
-                            k1v[i] = acc[i]
-                        for j in range(nz):
-                            k1z[j] = zacc[j]
-                    for i in range(n):
-                        k1q[i] = qd[i]
-                        qa[i] = q[i] + 0.5 * h * k1q[i]
-                        va[i] = qd[i] + 0.5 * h * k1v[i]
-                    for j in range(nz):
-                        za[j] = z[j] + 0.5 * h * k1z[j]
-                    st = st or _deriv(ctrl, Jc, Gc, J, G, ts + 0.5 * h, qa, va, za, flags, Kp,
-                                      Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y, ys,
-                                      tau, k2v, k2z)
-                    for i in range(n):
-                        k2q[i] = va[i]
-                        qa[i] = q[i] + 0.5 * h * k2q[i]
-                        va[i] = qd[i] + 0.5 * h * k2v[i]
-                    for j in range(nz):
-                        za[j] = z[j] + 0.5 * h * k2z[j]
-                    st = st or _deriv(ctrl, Jc, Gc, J, G, ts + 0.5 * h, qa, va, za, flags, Kp,
-                                      Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y, ys,
-                                      tau, k3v, k3z)
-                    for i in range(n):
-                        k3q[i] = va[i]
-                        qa[i] = q[i] + h * k3q[i]
-                        va[i] = qd[i] + h * k3v[i]
-                    for j in range(nz):
-                        za[j] = z[j] + h * k3z[j]
-                    st = st or _deriv(ctrl, Jc, Gc, J, G, ts + h, qa, va, za, flags, Kp, Kd,
-                                      Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y, ys, tau,
-                                      acc, zacc)
-                    for i in range(n):
-                        q[i] += h / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + va[i])
-                        qd[i] += h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + acc[i])
-                    for j in range(nz):
-                        z[j] += h / 6.0 * (k1z[j] + 2.0 * k2z[j] + 2.0 * k3z[j] + zacc[j])
+                            q[i] += h / 6.0 * (Kq[0, i] + 2.0 * Kq[1, i] + 2.0 * Kq[2, i]
+                                               + Kq[3, i])
+                            qd[i] += h / 6.0 * (Kv[0, i] + 2.0 * Kv[1, i] + 2.0 * Kv[2, i]
+                                                + Kv[3, i])
+                        for i in range(nz):
+                            z[i] += h / 6.0 * (Kz[0, i] + 2.0 * Kz[1, i] + 2.0 * Kz[2, i]
+                                               + Kz[3, i])
                 if st != 0:
                     bad = -st if st > 0 else NONFINITE
                     break
