@@ -45,7 +45,7 @@ def tour_section(figure_dir: str | None = None) -> str:
         "== Control: the planar arm under PD + gravity (kd.control) " + "=" * 16,
         "tau = Kp (q* - q) - Kd qd + g(q), Kp = diag(120, 60), Kd = diag(25, 10), from hanging",
         "at rest q0 = (-pi/2, 0) to q* = (pi/4, pi/6); 4 s of compiled RK4 at 1 kHz "
-        f"({dt:.2f} s, the first run compiles).",
+        f"({dt:.2f} s, with the compilation on a first run).",
         "Lyapunov function V = 1/2 qd^T M(q) qd + 1/2 e^T Kp e, and Vdot = -qd^T Kd qd by the "
         "skew-symmetry of Mdot - 2C:",
         *rows,
