@@ -47,6 +47,10 @@ def test_prewarm_helper_starts_on_a_cold_cache_and_is_stopped(monkeypatch):
     monkeypatch.setattr(tour, "_warm_already", lambda: False)
     with tour.prewarm() as proc:
         assert proc is None
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    monkeypatch.setattr("sys.executable", "")  # an embedded interpreter: nothing to start
+    with tour.prewarm() as proc:
+        assert proc is None
 
 
 def test_warm_already_reads_the_cache_index():

@@ -210,7 +210,8 @@ def prewarm():
     from kinedyn.kernels._jit import _fallback
 
     if (os.environ.get("KINEDYN_TOUR_PREWARM", "1") == "0" or (os.cpu_count() or 1) < 2
-            or numba.config.DISABLE_JIT or _fallback.get("cache") is False or _warm_already()):
+            or numba.config.DISABLE_JIT or _fallback.get("cache") is False
+            or not sys.executable or _warm_already()):
         yield None
         return
     env = dict(os.environ, KINEDYN_NUM_THREADS="1", KINEDYN_TOUR_PREWARM="0")
