@@ -4,8 +4,9 @@ Each measurement runs in a child process whose numba cache is a new empty direct
 (``NUMBA_CACHE_DIR``), so nothing compiled before is reused: the first call of every public
 numeric function of the core (one configuration, then a batch); the tour's first five
 sections (the whole tour of 0.1.0: models, kinematics, dynamics, IK, symbolic), and the
-whole ``kinedyn tour``. A second run with the same (now filled) cache shows the warm start.
-Run it against another checkout with ``PYTHONPATH=that/src``.
+whole ``kinedyn tour``, with its prewarm helper (on two cores or more) and without. A
+second run with the same (now filled) cache shows the warm start. Run it against another
+checkout with ``PYTHONPATH=that/src``.
 """
 from __future__ import annotations
 
@@ -53,8 +54,8 @@ for section in tour.SECTIONS[:5]:
 """
 
 
-def _child(code_or_argv, cache: str) -> tuple[float, str]:
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+def _child(code_or_argv, cache: str, **extra) -> tuple[float, str]:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, **extra)
     argv = code_or_argv if isinstance(code_or_argv, list) else [sys.executable, "-c",
                                                                   code_or_argv]
     t0 = time.perf_counter()
@@ -75,11 +76,14 @@ def run(quick: bool = False) -> list[dict]:
                          "total_s": t_import + t_single + t_batch})
     if not quick:
         kinedyn = os.path.join(os.path.dirname(sys.executable), "kinedyn")
-        for what, job in (("tour, 0.1.0 sections", CORE_TOUR),
-                          ("kinedyn tour, all", [kinedyn, "tour"])):
+        for what, job, extra in (
+                ("tour, 0.1.0 sections", CORE_TOUR, {}),
+                ("kinedyn tour, all", [kinedyn, "tour"], {}),
+                ("kinedyn tour, all, no helper", [kinedyn, "tour"],
+                 {"KINEDYN_TOUR_PREWARM": "0"})):
             with tempfile.TemporaryDirectory() as cache:
                 for start in ("cold", "warm"):
-                    wall, _ = _child(job, cache)
+                    wall, _ = _child(job, cache, **extra)
                     rows.append({"what": what, "start": start, "total_s": wall})
     return rows
 

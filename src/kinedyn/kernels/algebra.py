@@ -260,7 +260,9 @@ def put12(W, i, c, x):
 
 @kernel(fastmath=False)  # as the numerical IK that solves with it, no FMA contraction
 def cholesky_solve(A, b, k):
-    """Solve ``A x = b`` in place (``b`` becomes ``x``) for s.p.d. ``A[:k, :k]``; False if not."""
+    """Solve ``A x = b`` in place for s.p.d. ``A[:k, :k]``: ``b[:k]`` becomes ``x``, the
+    lower triangle of ``A[:k, :k]`` its Cholesky factor. False (``b`` unsolved) if a pivot
+    is not positive."""
     for j in range(k):
         d = A[j, j]
         for p in range(j):
