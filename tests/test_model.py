@@ -453,6 +453,13 @@ def test_robot_pickles_for_processes_and_deepcopy():
             assert not other.configurations[k].flags.writeable
         np.testing.assert_array_equal(kd.rnea(other, *(np.full((3, 6), 0.2),) * 3),
                                       kd.rnea(robot, *(np.full((3, 6), 0.2),) * 3))
+        # and it is as immutable as the original: its joints' and links' arrays too
+        for j in other.joints:
+            assert not (j.origin.flags.writeable or j.axis.flags.writeable)
+        for lk in other.links:
+            assert not (lk.com.flags.writeable or lk.inertia.flags.writeable)
+        with pytest.raises(ValueError):
+            other.links[1].inertia[2, 2] += 1.0
     sym = pickle.loads(pickle.dumps(kd.models.planar2r(symbolic=True)))
     assert sym.is_symbolic
     with ProcessPoolExecutor(1) as pool:

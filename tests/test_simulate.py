@@ -233,6 +233,18 @@ def test_joint_limits_clamp_holds_the_arm_at_its_stops():
                              method, 1e-8, 1e-10, 5, False, False, "clamp", False)
         np.testing.assert_allclose(res.q, slow.q, atol=1e-12)
         np.testing.assert_allclose(res.qd, slow.qd, atol=1e-10)
+    # a joint resting exactly on its stop and moving into it is stopped by both loops
+    puma = kd.models.load("puma560")
+    x = np.concatenate([np.zeros(6), np.full(6, 0.3)])
+    x[1], x[7] = puma.lower[1], -1.0
+    from kinedyn.control import _kernels as K
+    from kinedyn.compiled import compiled
+    q, qd = x[:6].copy(), x[6:].copy()
+    K._clamp(compiled(puma).J, compiled(puma).G, 0, q, qd, puma.lower, puma.upper,
+             np.empty((6, 6)), np.empty((6, 6)), np.empty(6, dtype=np.int64), np.empty(6))
+    y = S._clamp(puma, False, x, 6, puma.lower, puma.upper)
+    assert qd[1] == 0.0 and y[7] == 0.0 and np.abs(qd).max() > 0.1
+    np.testing.assert_allclose(y[6:], qd, rtol=1e-12, atol=1e-14)
     # the first joint ends on a stop (gravity pulls the arm down, past q1 = -0.5)
     assert res.q[-1, 0] == -0.5
     with pytest.raises(kd.ArgumentError, match="fixed-step"):

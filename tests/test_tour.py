@@ -32,7 +32,7 @@ def test_prewarm_helper_starts_on_a_cold_cache_and_is_stopped(monkeypatch):
     """`kinedyn tour` compiles its later sections in a second process on a cold cache; the
     helper ends with the block, and nothing starts when asked not to or when warm."""
     monkeypatch.setattr(tour, "_warm_already", lambda: False)
-    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    monkeypatch.setattr(tour, "_cores", lambda: 2)
     with tour.prewarm() as proc:
         assert proc is not None and proc.poll() is None
     assert proc.poll() is not None  # stopped (or done) when the block ends
@@ -43,17 +43,18 @@ def test_prewarm_helper_starts_on_a_cold_cache_and_is_stopped(monkeypatch):
     monkeypatch.setattr(tour, "_warm_already", lambda: True)
     with tour.prewarm() as proc:
         assert proc is None
-    monkeypatch.setattr("os.cpu_count", lambda: 1)
+    monkeypatch.setattr(tour, "_cores", lambda: 1)
     monkeypatch.setattr(tour, "_warm_already", lambda: False)
     with tour.prewarm() as proc:
         assert proc is None
-    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    monkeypatch.setattr(tour, "_cores", lambda: 2)
     monkeypatch.setattr("sys.executable", "")  # an embedded interpreter: nothing to start
     with tour.prewarm() as proc:
         assert proc is None
 
 
 def test_warm_already_reads_the_cache_index():
+    """True once both the simulation loop and the closed-form IK are in the disk cache."""
     import pytest
 
     from kinedyn.control import PDGravity, simulate
@@ -65,4 +66,5 @@ def test_warm_already_reads_the_cache_index():
     arm = kd.models.planar2r()
     simulate(arm, [0.0, 0.0], [0.0, 0.0], [0.0, 0.01], PDGravity(arm, 1.0, 1.0, [0.0, 0.0]),
              method="rk4")  # the loop is compiled and cached now
+    kd.ik_analytic(arm, [1.2, 0.5])  # and the closed-form IK
     assert tour._warm_already() is True

@@ -183,14 +183,24 @@ def _warm() -> None:
 
 
 def _warm_already() -> bool:
-    """Whether the last section's loop is in the disk cache, for this source: then the
-    cache is warm and a helper would only compete for the cores."""
+    """Whether the two costliest compilations of the tour, the simulation loop and the
+    closed-form IK, are in the disk cache for this source: then the cache is warm and a
+    helper would only compete for the cores."""
     from kinedyn.control._kernels import simulate_rows
+    from kinedyn.kinematics._ik_analytic_kernels import solve_rows
 
     try:  # numba's cache index, which is empty when the source's stamp has changed
-        return bool(simulate_rows._cache._cache_file._load_index())
+        return all(bool(k._cache._cache_file._load_index()) for k in (simulate_rows,
+                                                                       solve_rows))
     except Exception:  # another numba: assume cold
         return False
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))  # the cores this process may use
+    except AttributeError:
+        return os.cpu_count() or 1
 
 
 @contextlib.contextmanager
@@ -201,17 +211,18 @@ def prewarm():
     process runs the sections from the last one back (output discarded, figure written in
     a temporary directory), so that their kernels are in numba's on-disk cache when this
     process reaches them: it loads them instead of compiling. When the cache is already
-    warm (the last section's loop is cached) no helper starts; nor with one core, without a
-    writable cache, or with ``KINEDYN_TOUR_PREWARM=0``. The helper is stopped when the
+    warm (the simulation loop and the closed-form IK are cached) no helper starts; nor with
+    one core, without a writable cache, in a frozen application, or with
+    ``KINEDYN_TOUR_PREWARM=0``. The helper is stopped when the
     block ends.
     """
     import numba
 
     from kinedyn.kernels._jit import _fallback
 
-    if (os.environ.get("KINEDYN_TOUR_PREWARM", "1") == "0" or (os.cpu_count() or 1) < 2
+    if (os.environ.get("KINEDYN_TOUR_PREWARM", "1") == "0" or _cores() < 2
             or numba.config.DISABLE_JIT or _fallback.get("cache") is False
-            or not sys.executable or _warm_already()):
+            or not sys.executable or getattr(sys, "frozen", False) or _warm_already()):
         yield None
         return
     env = dict(os.environ, KINEDYN_NUM_THREADS="1", KINEDYN_TOUR_PREWARM="0")

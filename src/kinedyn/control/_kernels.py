@@ -146,8 +146,8 @@ def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
     and moving into it (the set ``A``) are stopped by impulses on them alone: the new
     velocity is the one nearest the old in the kinetic metric with ``qd_A = 0``, so the
     free joints ``F`` get ``qd_F += M_FF^-1 M_FA qd_A`` and kinetic energy is only lost.
-    ``A`` grows while another joint is then moving into its stop. ``M`` ``(n, n)``, ``L``
-    ``(n, 2 n)``, ``idx`` (int, ``n``) and ``b`` ``(n,)`` scratch."""
+    ``A`` grows while another joint is then moving into its stop. ``M`` and ``L`` ``(n,
+    n)``, ``idx`` (int, ``n``) and ``b`` ``(n,)`` scratch."""
     n = q.shape[0]
     for i in range(n):
         if q[i] < lower[i]:
@@ -311,7 +311,7 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
         G = Gs[r]
         W = np.empty((1, 1))  # the energies' output
         Cm = np.empty((n, n))
-        Lc = np.empty((n, 2 * n))
+        Lc = np.empty((n, n))
         ic = np.empty(n, dtype=np.int64)
         bc = np.empty(n)
         R = np.empty((6, n))

@@ -194,8 +194,10 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
     for r in robots:
         compiled(r)
     if method in FIXED:
+        # (an estimate is integrated in the compiled loop only by the law that writes it)
         builtin = controller is None or (isinstance(controller, Controller)
-                                         and controller.code is not None)
+                                         and controller.code is not None
+                                         and (controller.nz == 0 or controller.code == 5))
         if builtin and tau_fn is None:
             return _compiled_run(robots, Q0, QD0, t, controller, tau_ff, FIXED[method],
                                  int(substeps), friction, armature, joint_limits, progress,
@@ -370,7 +372,8 @@ def _clamp(robot, armature, x, n, lo, hi):
     qd_A``), ``A`` grown while another joint then moves into its stop."""
     from kinedyn.dynamics import mass_matrix
 
-    if not ((x[:n] < lo) | (x[:n] > hi)).any():
+    q, qd = x[:n], x[n:2 * n]
+    if not ((q < lo) | (q > hi) | ((q <= lo) & (qd < 0)) | ((q >= hi) & (qd > 0))).any():
         return x
     x = x.copy()
     q, qd = x[:n], x[n:2 * n]
@@ -386,7 +389,10 @@ def _clamp(robot, armature, x, n, lo, hi):
             M = mass_matrix(robot, q, armature=armature)
         F = ~A
         if F.any():
-            qd[F] += np.linalg.solve(M[np.ix_(F, F)], M[np.ix_(F, A)] @ qd[A])
+            try:
+                qd[F] += np.linalg.solve(M[np.ix_(F, F)], M[np.ix_(F, A)] @ qd[A])
+            except np.linalg.LinAlgError:  # as the compiled loop: only the stopped joints
+                pass
         qd[A] = 0.0
     return x
 

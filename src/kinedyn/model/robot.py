@@ -48,6 +48,13 @@ _is_symbolic = is_symbolic
 _frozen = frozen
 
 
+def _reduce_by_fields(self):
+    # Pickled by its fields and made again through __init__, so that unpickling (process
+    # pools, dask) and copy.deepcopy validate again and return read-only arrays.
+    return (_rebuild, (type(self), {f.name: getattr(self, f.name) for f in fields(self)
+                                    if f.init}))
+
+
 @dataclass(frozen=True, eq=False)
 class Joint:
     """A 1-DoF joint.
@@ -88,6 +95,8 @@ class Joint:
     friction: float = 0.0
     dh: tuple | None = None
     coulomb: tuple[float, float] | None = None
+
+    __reduce__ = _reduce_by_fields
 
     def __post_init__(self) -> None:
         name = f"joint {self.name!r}"
@@ -167,6 +176,8 @@ class Link:
     mass: float = 0.0
     com: np.ndarray = field(default_factory=lambda: np.zeros(3))
     inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+
+    __reduce__ = _reduce_by_fields
 
     def __post_init__(self) -> None:
         name = f"link {self.name!r}"
@@ -331,11 +342,11 @@ class Robot:
         set_("_cache", {})
 
     def __reduce__(self):
-        # Pickled by its fields (the read-only configurations as a plain dict, no cache):
-        # for multiprocessing, dask and copy.deepcopy; unpickling validates it again.
-        kwargs = {f.name: getattr(self, f.name) for f in fields(self)}
+        # As Joint and Link (by the fields, validated again), without the cache; the
+        # read-only configurations as a plain dict.
+        rebuild, (cls, kwargs) = _reduce_by_fields(self)
         kwargs["configurations"] = dict(self.configurations)
-        return (_rebuild, (type(self), kwargs))
+        return rebuild, (cls, kwargs)
 
     def _named_configurations(self, given: Any) -> Mapping[str, np.ndarray]:
         if not isinstance(given, Mapping):
@@ -687,6 +698,7 @@ def _model_names() -> list[str]:
     return models.names()
 
 
-def _rebuild(cls, kwargs: dict) -> "Robot":
-    """A pickled :class:`Robot` made again from its fields (``Robot.__reduce__``)."""
+def _rebuild(cls, kwargs: dict):
+    """A pickled :class:`Robot`, :class:`Joint` or :class:`Link` made again from its
+    fields (their ``__reduce__``)."""
     return cls(**kwargs)
