@@ -161,6 +161,20 @@ def check_rigid(X: np.ndarray, what: str, label: str, element: str | None = None
                          f"{np.linalg.det(R):.6g})", element, X)
 
 
+def combine_bodies(bodies) -> tuple[float, np.ndarray, np.ndarray]:
+    """One rigid body from bodies fixed together, each ``(mass [kg], com (3,) [m], inertia
+    (3, 3) about its own centre of mass [kg m^2])`` in one frame: ``(mass, com, inertia
+    about the common centre of mass)`` by the parallel-axis theorem (massless: at the
+    origin)."""
+    m = sum(b[0] for b in bodies)
+    c = sum(b[0] * b[1] for b in bodies) / m if m > 0.0 else np.zeros(3)
+    I_c = np.zeros((3, 3))
+    for mb, cb, Ib in bodies:
+        d = cb - c
+        I_c += Ib + mb * (d @ d * np.eye(3) - np.outer(d, d))
+    return m, c, 0.5 * (I_c + I_c.T)
+
+
 def check_inertia(link: str, mass: float, I_c: np.ndarray, rtol: float = 1e-9, *,
                   atol: float = INERTIA_ATOL, context: str = "") -> None:
     """Raise :class:`ModelError` unless ``(mass, I_c)`` is a physically possible rigid body.

@@ -38,8 +38,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from kinedyn.errors import ArgumentError, ModelError, ShapeError
-from kinedyn.model._build import (JOINT_KINDS, DHRow, check_inertia, frozen, frozen_pose,
-                                  is_symbolic, to_real)
+from kinedyn.model._build import (JOINT_KINDS, DHRow, check_inertia, combine_bodies, frozen,
+                                  frozen_pose, is_symbolic, to_real)
 
 __all__ = ["Joint", "Link", "Robot", "JOINT_KINDS", "as_robot", "check_inertia"]
 
@@ -504,13 +504,7 @@ class Robot:
         R, p = self.tool[:3, :3], self.tool[:3, 3]
         bodies = [(last.mass, np.asarray(last.com), np.asarray(last.inertia)),
                   (m, R @ load.com + p, R @ load.inertia @ R.T)]
-        mt = sum(b[0] for b in bodies)
-        c = sum(b[0] * b[1] for b in bodies) / mt
-        I_c = np.zeros((3, 3))
-        for mb, cb, Ib in bodies:
-            d = cb - c
-            I_c += Ib + mb * (d @ d * np.eye(3) - np.outer(d, d))
-        merged = Link(last.name, mt, c, 0.5 * (I_c + I_c.T))
+        merged = Link(last.name, *combine_bodies(bodies))
         return self.replace(links=self.links[:-1] + (merged,),
                             lumped=self.lumped + (("payload", last.name),))
 

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from kinedyn.errors import ModelError
-from kinedyn.model._build import INERTIA_ATOL
+from kinedyn.model._build import INERTIA_ATOL, combine_bodies
 from kinedyn.model.robot import Joint, Link, Robot
 from kinedyn.spatial import rpy_to_matrix
 
@@ -533,14 +533,9 @@ def _merge(name: str, parts: list[tuple[_UBody, np.ndarray]], chain: str,
     are the parts whose inertia alone is impossible (named if the sum is too)."""
     moved = [(b.mass, X[:3, :3] @ b.com + X[:3, 3], X[:3, :3] @ b.inertia @ X[:3, :3].T)
              for b, X in parts]
-    m = sum(mi for mi, _, _ in moved)
-    c = sum(mi * ci for mi, ci, _ in moved) / m if m > 0.0 else np.zeros(3)
-    I_c = np.zeros((3, 3))
-    for mi, ci, Ii in moved:
-        d = ci - c
-        I_c += Ii + mi * (d @ d * np.eye(3) - np.outer(d, d))
+    m, c, I_c = combine_bodies(moved)
     try:
-        return Link(name, m, c, 0.5 * (I_c + I_c.T))
+        return Link(name, m, c, I_c)
     except ModelError as exc:
         if suspects == [name] and len(parts) == 1:
             detail = f"needed by the {chain}"

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinedyn.model._build import combine_bodies
 from kinedyn.model.dh import DHRow, robot_from_dh
 from kinedyn.model.robot import Robot
 from kinedyn.models._params import parameters_of
@@ -75,13 +76,7 @@ def _with_hand(m7: float, c7: np.ndarray, I7: np.ndarray):
     bodies = [(m7, c7, I7)]
     for m, c, I in (PANDA_HAND["hand"], *PANDA_HAND["fingers"]):
         bodies.append((m, p + R @ np.array(c), R @ np.diag(I) @ R.T))
-    m = sum(b[0] for b in bodies)
-    c = sum(b[0] * b[1] for b in bodies) / m
-    I = np.zeros((3, 3))
-    for mb, cb, Ib in bodies:
-        d = cb - c
-        I += Ib + mb * (d @ d * np.eye(3) - np.outer(d, d))
-    return m, c, 0.5 * (I + I.T)
+    return combine_bodies(bodies)
 
 
 @parameters_of("panda", {"hand": "flag", "g0": "nonnegative"})
