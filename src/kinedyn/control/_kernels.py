@@ -75,61 +75,94 @@ def _quad(A, x):
 
 
 @njit
-def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
-            ys, tau, zd):
-    """The torque of controller ``ctrl`` into ``tau`` (and, for Slotine-Li, the estimate's
-    rate into ``zd``), computed with the controller's own model ``Jc, Gc`` (which may differ
-    from the simulated plant's). ``R`` ``(6, n)`` scratch: the reference ``q_r, qd_r,
-    qdd_r`` in rows 0-2, then ``e`` and ``ed`` in rows 3-4 (Slotine-Li: ``v_r``, ``a_r`` in
-    rows 1-2 and ``s`` in row 5); ``Y`` ``(n, nz)`` and ``ys`` ``(nz,)`` scratch."""
+def _reference(breaks, coeffs, t, q, qd, R):
+    """The reference ``q_r, qd_r, qdd_r`` at ``t`` into rows 0-2 of ``R``, ``e``, ``ed``
+    into rows 3-4."""
+    pp_eval(breaks, coeffs, t, R[0], R[1], R[2])
+    for i in range(q.shape[0]):
+        R[3, i] = R[0, i] - q[i]
+        R[4, i] = R[1, i] - qd[i]
+
+
+@njit
+def _law_pd(with_gravity, Jc, Gc, q, qd, Kp, Kd, R, tau):
+    if with_gravity:
+        gravity(Jc, Gc, q, 0, tau)
+    _matvec_add(Kp, R[3], tau, 1.0)
+    _matvec_add(Kd, qd, tau, -1.0)
+
+
+@njit
+def _law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau):
+    # The outer loop's acceleration, kept in row 2 (the reference's qdd is not needed
+    # again this step).
+    _matvec_add(Kd, R[4], R[2], 1.0)
+    _matvec_add(Kp, R[3], R[2], 1.0)
+    rnea(Jc, Gc, q, qd, R[2], 0, tau)
+
+
+@njit
+def _law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau):
+    rnea(Jc, Gc, q, qd, R[2], 0, tau)
+    coriolis(Jc, Gc, q, qd, 0, Cm)
+    _matvec_add(Cm, R[4], tau, 1.0)  # C (qd_r - qd)
+    _matvec_add(Kp, R[3], tau, 1.0)
+    _matvec_add(Kd, R[4], tau, 1.0)
+
+
+@njit
+def _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd):
     n = q.shape[0]
+    _matvec_add(Kp, R[3], R[1], 1.0)  # v_r
+    _matvec_add(Kp, R[4], R[2], 1.0)  # a_r
     for i in range(n):
-        tau[i] = 0.0
-    if ctrl != NONE:
-        pp_eval(breaks, coeffs, t, R[0], R[1], R[2])
+        R[5, i] = qd[i] - R[1, i]
+    regressor(Jc, Gc, q, qd, R[2], R[1], SLOTINE, Y)
+    _matvec_add(Y, z, tau, 1.0)
+    _matvec_add(Kd, R[5], tau, -1.0)
+    for j in range(z.shape[0]):
+        acc = 0.0
         for i in range(n):
-            R[3, i] = R[0, i] - q[i]
-            R[4, i] = R[1, i] - qd[i]
-        if ctrl == PD or ctrl == PD_GRAVITY:
-            if ctrl == PD_GRAVITY:
-                gravity(Jc, Gc, q, 0, tau)
-            _matvec_add(Kp, R[3], tau, 1.0)
-            _matvec_add(Kd, qd, tau, -1.0)
-        elif ctrl == COMPUTED_TORQUE:
-            # The outer loop's acceleration, kept in row 2 (the reference's qdd is not
-            # needed again this step).
-            _matvec_add(Kd, R[4], R[2], 1.0)
-            _matvec_add(Kp, R[3], R[2], 1.0)
-            rnea(Jc, Gc, q, qd, R[2], 0, tau)
-        elif ctrl == PD_PLUS:
-            rnea(Jc, Gc, q, qd, R[2], 0, tau)
-            coriolis(Jc, Gc, q, qd, 0, Cm)
-            _matvec_add(Cm, R[4], tau, 1.0)  # C (qd_r - qd)
-            _matvec_add(Kp, R[3], tau, 1.0)
-            _matvec_add(Kd, R[4], tau, 1.0)
-        else:
-            _matvec_add(Kp, R[3], R[1], 1.0)  # v_r
-            _matvec_add(Kp, R[4], R[2], 1.0)  # a_r
-            for i in range(n):
-                R[5, i] = qd[i] - R[1, i]
-            regressor(Jc, Gc, q, qd, R[2], R[1], SLOTINE, Y)
-            _matvec_add(Y, z, tau, 1.0)
-            _matvec_add(Kd, R[5], tau, -1.0)
-            m = z.shape[0]
-            for j in range(m):
-                acc = 0.0
-                for i in range(n):
-                    acc += Y[i, j] * R[5, i]
-                ys[j] = acc
-                zd[j] = 0.0
-            _matvec_add(Gam, ys, zd, -1.0)
-    for i in range(n):
+            acc += Y[i, j] * R[5, i]
+        ys[j] = acc
+        zd[j] = 0.0
+    _matvec_add(Gam, ys, zd, -1.0)
+
+
+@njit
+def _saturate(tau, tau_max, tau_ff):
+    for i in range(tau.shape[0]):
         x = tau[i]
         if x > tau_max[i]:
             x = tau_max[i]
         elif x < -tau_max[i]:
             x = -tau_max[i]
         tau[i] = x + tau_ff[i]
+
+
+@njit
+def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
+            ys, tau, zd):
+    """The torque of controller ``ctrl`` into ``tau`` (and, for Slotine-Li, the estimate's
+    rate into ``zd``), computed with the controller's own model ``Jc, Gc`` (which may differ
+    from the simulated plant's). ``R`` ``(6, n)`` scratch: the reference ``q_r, qd_r,
+    qdd_r`` in rows 0-2, then ``e`` and ``ed`` in rows 3-4 (Slotine-Li: ``v_r``, ``a_r`` in
+    rows 1-2 and ``s`` in row 5); ``Y`` ``(n, nz)`` and ``ys`` ``(nz,)`` scratch. One law
+    per function, so that the loop specialised to a robot and a law
+    (:mod:`kinedyn.control._codegen`) calls its law alone."""
+    for i in range(q.shape[0]):
+        tau[i] = 0.0
+    if ctrl != NONE:
+        _reference(breaks, coeffs, t, q, qd, R)
+        if ctrl == PD or ctrl == PD_GRAVITY:
+            _law_pd(ctrl == PD_GRAVITY, Jc, Gc, q, qd, Kp, Kd, R, tau)
+        elif ctrl == COMPUTED_TORQUE:
+            _law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau)
+        elif ctrl == PD_PLUS:
+            _law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau)
+        else:
+            _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd)
+    _saturate(tau, tau_max, tau_ff)
 
 
 @njit
@@ -279,6 +312,116 @@ def _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam, th
     return st
 
 
+@njit
+def _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, Gam, breaks,
+             coeffs, tau_ff, tau_max, lower, upper, limit_mode, Cm, Lc, ic, bc, R, Y, ys, tau,
+             qa, za, Kq, Kv, Kz):
+    """``nsub`` steps of ``h`` [s] from the state ``(q, qd, z)`` at the output time ``t``
+    (in place), with row 0 of ``Kv, Kz`` holding the slope there. RK4's stage ``j`` is at
+    ``x + c_j h k_{j-1}`` (``c = 0, 1/2, 1/2, 1``), its slope in row ``j`` of ``Kq`` (the
+    stage's velocity), ``Kv`` (its acceleration) and ``Kz`` (the estimate's rate);
+    semi-implicit Euler uses stage 0 alone. ``qa, za`` scratch. Returns ``(bad,
+    s)``: 0, or the status of the failing step ``s``. (The loop specialised to a robot
+    compiles it without reference counting.)"""
+    bad = 0
+    n = q.shape[0]
+    nz = z.shape[0]
+    stages = 1 if method == SEMI_IMPLICIT_EULER else 4
+    for s in range(nsub):
+        ts = t + s * h
+        st = 0
+        for j in range(stages):
+            va = Kq[j]
+            if j == 0:
+                for i in range(n):
+                    qa[i] = q[i]
+                    va[i] = qd[i]
+                for i in range(nz):
+                    za[i] = z[i]
+                if s == 0:  # f at the output's state: the record's
+                    continue
+                tj = ts
+            else:
+                c = 0.5 * h if j < 3 else h
+                for i in range(n):
+                    qa[i] = q[i] + c * Kq[j - 1, i]
+                    va[i] = qd[i] + c * Kv[j - 1, i]
+                for i in range(nz):
+                    za[i] = z[i] + c * Kz[j - 1, i]
+                tj = ts + c
+            # the one evaluation of the closed loop, f(t, x) -> (Kv[j], Kz[j])
+            if not (_finite(qa) and _finite(va) and _finite(za)):
+                st = -1
+                break
+            control(ctrl, Jc, Gc, tj, qa, va, za, Kp, Kd, Gam, breaks, coeffs, tau_ff,
+                    tau_max, Cm, R, Y, ys, tau, Kz[j])
+            st = aba(J, G, qa, va, tau, flags, Kv[j])
+            if st != 0:
+                break
+        if st == 0:
+            if method == SEMI_IMPLICIT_EULER:
+                for i in range(nz):
+                    z[i] += h * Kz[0, i]
+                for i in range(n):
+                    qd[i] += h * Kv[0, i]
+                    q[i] += h * qd[i]
+            else:
+                for i in range(n):
+                    q[i] += h / 6.0 * (Kq[0, i] + 2.0 * Kq[1, i] + 2.0 * Kq[2, i]
+                                       + Kq[3, i])
+                    qd[i] += h / 6.0 * (Kv[0, i] + 2.0 * Kv[1, i] + 2.0 * Kv[2, i]
+                                        + Kv[3, i])
+                for i in range(nz):
+                    z[i] += h / 6.0 * (Kz[0, i] + 2.0 * Kz[1, i] + 2.0 * Kz[2, i]
+                                       + Kz[3, i])
+        if st != 0:
+            bad = -st if st > 0 else NONFINITE
+            break
+        if not (_finite(q) and _finite(qd) and _finite(z)):
+            bad = NONFINITE
+            break
+        if limit_mode == STOP_AT_LIMITS:
+            for i in range(n):
+                if q[i] < lower[i] or q[i] > upper[i]:
+                    bad = i + 1
+                    break
+            if bad:
+                break
+        elif limit_mode == CLAMP_AT_LIMITS:
+            _clamp(J, G, flags, q, qd, lower, upper, Cm, Lc, ic, bc)
+    return bad, s
+
+
+@njit
+def _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, P, v0, Gam,
+         theta, breaks, coeffs, tau_ff, tau_max, lower, upper, limit_mode, W, Cm, Lc, ic, bc, R,
+         Y, ys, x, lv, tau, qa, za, Kq, Kv, Kz, oq, oqd, oqdd, otau, oz, oE, oV, oVd, status,
+         t_stop):
+    """Simulation ``b`` from output ``k0`` to ``k1``: record each output and advance to the
+    next (:func:`simulate_rows` has the arguments; the rest is its scratch)."""
+    T = t_out.shape[0]
+    for k in range(k0, k1):
+        t = t_out[k]
+        # the record leaves f at this output's state in row 0 (no second evaluation)
+        st = _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam,
+                     theta, breaks, coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, Kv[0],
+                     Kz[0], lv, oq, oqd, oqdd, otau, oz, oE, oV, oVd)
+        if st != 0:
+            status[b] = -st if st > 0 else NONFINITE
+            t_stop[b] = t
+            break
+        if k == T - 1:
+            break
+        h = (t_out[k + 1] - t) / nsub
+        bad, s = _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd,
+                          Gam, breaks, coeffs, tau_ff, tau_max, lower, upper, limit_mode, Cm,
+                          Lc, ic, bc, R, Y, ys, tau, qa, za, Kq, Kv, Kz)
+        if bad != 0:
+            status[b] = bad
+            t_stop[b] = t + s * h + h
+            break
+
+
 @kernel(nogil=True)
 def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, method, flags, ctrl,
                   Kp, Kd, P, v0, Gam, theta, breaks, coeffs, tau_ff, tau_max, lower, upper,
@@ -327,87 +470,10 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
         # Kz (its estimate's rate); row 0 is f at the step's start. qa, za: stage states.
         Kq, Kv, Kz = np.empty((4, n)), np.empty((4, n)), np.empty((4, nz))
         qa, za = np.empty(n), np.empty(nz)
-        stages = 1 if method == SEMI_IMPLICIT_EULER else 4
-        for k in range(k0, k1):
-            t = t_out[k]
-            # the record leaves f at this output's state in row 0 (no second evaluation)
-            st = _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam,
-                         theta, breaks, coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, Kv[0],
-                         Kz[0], lv, oq, oqd, oqdd, otau, oz, oE, oV, oVd)
-            if st != 0:
-                status[b] = -st if st > 0 else NONFINITE
-                t_stop[b] = t
-                break
-            if k == T - 1:
-                break
-            h = (t_out[k + 1] - t) / nsub
-            bad = 0
-            for s in range(nsub):
-                ts = t + s * h
-                # RK4: stage j at x + c_j h k_{j-1} (c = 0, 1/2, 1/2, 1); Euler: stage 0 only
-                for j in range(stages):
-                    va = Kq[j]
-                    if j == 0:
-                        for i in range(n):
-                            qa[i] = q[i]
-                            va[i] = qd[i]
-                        for i in range(nz):
-                            za[i] = z[i]
-                        if s == 0:
-                            continue
-                        tj = ts
-                    else:
-                        c = 0.5 * h if j < 3 else h
-                        for i in range(n):
-                            qa[i] = q[i] + c * Kq[j - 1, i]
-                            va[i] = qd[i] + c * Kv[j - 1, i]
-                        for i in range(nz):
-                            za[i] = z[i] + c * Kz[j - 1, i]
-                        tj = ts + (0.5 * h if j < 3 else h)
-                    # the one evaluation of the closed loop, f(t, x) -> (Kv[j], Kz[j])
-                    if not (_finite(qa) and _finite(va) and _finite(za)):
-                        st = -1
-                        break
-                    control(ctrl, Jc, Gc, tj, qa, va, za, Kp, Kd, Gam, breaks, coeffs, tau_ff,
-                            tau_max, Cm, R, Y, ys, tau, Kz[j])
-                    st = aba(J, G, qa, va, tau, flags, Kv[j])
-                    if st != 0:
-                        break
-                if st == 0:
-                    if method == SEMI_IMPLICIT_EULER:
-                        for i in range(nz):
-                            z[i] += h * Kz[0, i]
-                        for i in range(n):
-                            qd[i] += h * Kv[0, i]
-                            q[i] += h * qd[i]
-                    else:
-                        for i in range(n):
-                            q[i] += h / 6.0 * (Kq[0, i] + 2.0 * Kq[1, i] + 2.0 * Kq[2, i]
-                                               + Kq[3, i])
-                            qd[i] += h / 6.0 * (Kv[0, i] + 2.0 * Kv[1, i] + 2.0 * Kv[2, i]
-                                                + Kv[3, i])
-                        for i in range(nz):
-                            z[i] += h / 6.0 * (Kz[0, i] + 2.0 * Kz[1, i] + 2.0 * Kz[2, i]
-                                               + Kz[3, i])
-                if st != 0:
-                    bad = -st if st > 0 else NONFINITE
-                    break
-                if not (_finite(q) and _finite(qd) and _finite(z)):
-                    bad = NONFINITE
-                    break
-                if limit_mode == STOP_AT_LIMITS:
-                    for i in range(n):
-                        if q[i] < lower[i] or q[i] > upper[i]:
-                            bad = i + 1
-                            break
-                    if bad:
-                        break
-                elif limit_mode == CLAMP_AT_LIMITS:
-                    _clamp(J, G, flags, q, qd, lower, upper, Cm, Lc, ic, bc)
-            if bad != 0:
-                status[b] = bad
-                t_stop[b] = ts + h
-                break
+        _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, P, v0,
+             Gam, theta, breaks, coeffs, tau_ff, tau_max, lower, upper, limit_mode, W, Cm, Lc, ic,
+             bc, R, Y, ys, x, lv, tau, qa, za, Kq, Kv, Kz, oq, oqd, oqdd, otau, oz, oE, oV, oVd,
+             status, t_stop)
         for i in range(n):
             q_state[b, i] = q[i]
             qd_state[b, i] = qd[i]

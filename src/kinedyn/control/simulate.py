@@ -102,7 +102,7 @@ def _robots(robot):
 def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK45",
              rtol: float = 1e-8, atol: float = 1e-10, substeps: int = 1,
              friction: bool = False, armature: bool = False, joint_limits: str = "ignore",
-             progress: bool = False) -> SimulationResult:
+             progress: bool = False, codegen: bool = False) -> SimulationResult:
     """Integrate the robot's dynamics from ``(q0, qd0)`` over the output times ``t``.
 
     Args:
@@ -132,6 +132,13 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
             energy is only lost). First order in the step: resting on a stop, the steps
             chatter and return energy of the order of the step.
         progress: show a progress bar (tqdm) on a long run.
+        codegen: the compiled loop runs on code generated for this robot: its ABA and the
+            controller model's gravity as straight-line code with the robot's numbers built
+            in (2-5x faster kernels; results agree with the generic loop to rounding, about
+            1e-14 relative). It is compiled once per robot and cached on disk (a few
+            seconds the first time; :mod:`kinedyn.control._codegen` says where). For one
+            robot (not a stack) on the compiled path: a fixed-step method, a built-in
+            controller or none, a constant ``tau``.
 
     Returns:
         :class:`SimulationResult`.
@@ -199,12 +206,19 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
                                          and controller.code is not None
                                          and (controller.nz == 0 or controller.code == 5))
         if builtin and tau_fn is None:
+            if codegen and stacked:
+                raise ArgumentError("codegen", codegen, "codegen=True builds one robot's "
+                                    "numbers into the code: it cannot run a stack of robots")
             return _compiled_run(robots, Q0, QD0, t, controller, tau_ff, FIXED[method],
                                  int(substeps), friction, armature, joint_limits, progress,
-                                 batch, method)
+                                 batch, method, bool(codegen))
     elif method not in ADAPTIVE:
         raise ArgumentError("method", method, f"method must be one of {tuple(FIXED)} or "
                             f"{ADAPTIVE}, given {method!r}")
+    if codegen:
+        raise ArgumentError("codegen", codegen, "codegen=True runs in the compiled loop only: "
+                            f"a fixed-step method {tuple(FIXED)}, a built-in controller or "
+                            "none, and a constant tau")
     rtol = _tol(rtol, "rtol")
     atol = _tol(atol, "atol")
     runs = []
@@ -242,7 +256,7 @@ def _stack(runs, t, method):
 # -- the compiled loop ------------------------------------------------------------------------
 
 def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, armature,
-                  joint_limits, progress, batch, method):
+                  joint_limits, progress, batch, method, codegen=False):
     from kinedyn._call import parallel_rows
     from kinedyn.compiled import compiled
     from kinedyn.control import _kernels as K
@@ -292,13 +306,18 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
     args = (c(Kp), c(Kd), c(P), float(v0), c(Gam), c(theta), ro(ref.breaks), ro(ref.coeffs),
             c(tau_ff), c(tmax), c(lower), c(upper), LIMITS.index(joint_limits))
     tc = c(t)
+    loop = K.simulate_rows
+    if codegen:
+        from kinedyn.control._codegen import simulate_kernel
+
+        loop = simulate_kernel(Js[0], Gs[0], flags, Jc, Gc, ctrl, joint_limits == "clamp")
     # A long run is cut into chunks so that a progress bar can move; the state carries over.
     steps = B * T * nsub
     chunks = 1 if not progress or steps < 20_000 else min(100, T - 1)
     bounds = np.linspace(0, T, chunks + 1).astype(int)
     bar = _bar(progress and chunks > 1, T, f"simulate ({method}, {B} run{'s' * (B > 1)})")
     for k0, k1 in zip(bounds[:-1], bounds[1:]):
-        parallel_rows(K.simulate_rows, (Jc, Gc, Js, Gs, q_state, qd_state, z_state, tc, nsub,
+        parallel_rows(loop, (Jc, Gc, Js, Gs, q_state, qd_state, z_state, tc, nsub,
                                         meth, flags, ctrl, *args, int(k0), int(k1), oq, oqd,
                                         oqdd, otau, oz, oE, oV, oVd, status, t_stop), B,
                       min_rows=1)

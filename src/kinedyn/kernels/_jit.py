@@ -75,9 +75,25 @@ def _fallback_cache() -> bool:
     return _fallback["cache"]
 
 
-def kernel(fn=None, *, fastmath: bool = True, nogil: bool = False, inline: bool = False):
+def counts_references() -> bool:
+    """Whether this numba takes the option ``_nrt=False`` (no reference counting), which
+    :func:`kernel` passes for ``refcount=False``."""
+    from numba.core.options import DefaultOptions
+
+    return hasattr(DefaultOptions, "_nrt")
+
+
+def kernel(fn=None, *, fastmath: bool = True, nogil: bool = False, inline: bool = False,
+           refcount: bool = True):
     """``numba.njit(cache=True)`` with FMA contraction (``fastmath=False``: none), falling
     back as the module docstring says when no cache location is writable.
+
+    ``refcount=False`` compiles the function, and what it calls, without numba's reference
+    counting of arrays (its option ``_nrt=False``, which numba uses for its own hot string
+    helpers; ignored by a numba without it): numba increfs and decrefs every array argument
+    of a function with branches, two atomic operations each, which cost a short kernel
+    more than its arithmetic. Only for code that allocates nothing and calls nothing that
+    does, as the specialised loop of :mod:`kinedyn.control._codegen`.
 
     ``inline=True`` inlines the function into its callers at numba's level, where it is
     typed anew at every call site: only for a few helpers whose inlining LLVM misses (the
@@ -91,6 +107,8 @@ def kernel(fn=None, *, fastmath: bool = True, nogil: bool = False, inline: bool 
                 "error_model": "numpy"}
         if inline:
             opts["inline"] = "always"
+        if not refcount and counts_references():
+            opts["_nrt"] = False
         if _fallback.get("cache") is False:
             opts["cache"] = False
         try:

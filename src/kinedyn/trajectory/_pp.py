@@ -32,14 +32,16 @@ def pp_eval(breaks, coeffs, t, q, qd, qdd):
             while s < S - 1 and t >= breaks[j, s + 1]:
                 s += 1
             u, rest = t - breaks[j, s], False
-        c = coeffs[j, s]
-        q[j] = c[0] + u * (c[1] + u * (c[2] + u * (c[3] + u * (c[4] + u * c[5]))))
+        # (scalar reads: a view of the row would cost two reference-count calls)
+        c0, c1, c2 = coeffs[j, s, 0], coeffs[j, s, 1], coeffs[j, s, 2]
+        c3, c4, c5 = coeffs[j, s, 3], coeffs[j, s, 4], coeffs[j, s, 5]
+        q[j] = c0 + u * (c1 + u * (c2 + u * (c3 + u * (c4 + u * c5))))
         if rest:
             qd[j] = 0.0
             qdd[j] = 0.0
         else:
-            qd[j] = c[1] + u * (2.0 * c[2] + u * (3.0 * c[3] + u * (4.0 * c[4] + u * 5.0 * c[5])))
-            qdd[j] = 2.0 * c[2] + u * (6.0 * c[3] + u * (12.0 * c[4] + u * 20.0 * c[5]))
+            qd[j] = c1 + u * (2.0 * c2 + u * (3.0 * c3 + u * (4.0 * c4 + u * 5.0 * c5)))
+            qdd[j] = 2.0 * c2 + u * (6.0 * c3 + u * (12.0 * c4 + u * 20.0 * c5))
 
 
 @kernel

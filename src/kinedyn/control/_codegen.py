@@ -1,0 +1,174 @@
+"""The compiled simulation loop specialised to one robot and one control law
+(``simulate(..., codegen=True)``).
+
+The loop of :mod:`kinedyn.control._kernels` calls the layer's ``aba`` for the plant and
+``gravity`` for the controller's model, and ``control`` dispatches on the law. Here ABA
+and gravity (and the energies, when the controller's model is the plant) are generated
+for the robots at hand (:mod:`kinedyn.dynamics._generated`),
+``control`` calls the one law, and the loop's source is compiled again with these in
+place, as a module written to a cache directory: numba caches its compiled code beside it,
+so a robot and law compile once per machine. The module's name is a hash of its source,
+which holds the robot's numbers and the loop as this version of kinedyn has it.
+
+With a law that allocates nothing (none, PD, PD + gravity, on the generated gravity), the
+stage and the law are compiled without reference counting
+(:func:`kinedyn.kernels._jit.kernel`'s ``refcount=False``): numba's increfs and decrefs of
+the array arguments were a third of a step.
+
+The directory is ``KINEDYN_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/kinedyn`` (or
+``~/.cache/kinedyn``), else one under the system's temporary directory.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+import tempfile
+import threading
+
+from kinedyn.control._kernels import (COMPUTED_TORQUE, NONE, PD, PD_GRAVITY, PD_PLUS,
+                                      SLOTINE_LI)
+from kinedyn.errors import KinedynError
+
+__all__ = ["simulate_kernel", "cache_dir"]
+
+_IMPORT = "from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, potential, rnea\n"
+_HEADER = """
+
+# --- generated for one robot and law by kinedyn.control._codegen -------------------------
+from math import cos, sin  # noqa: E402
+
+from kinedyn.dynamics._kernels import {generic}  # noqa: E402
+from kinedyn.kernels import NONFINITE  # noqa: E402
+from kinedyn.kernels.algebra import all_finite as finite  # noqa: E402
+
+"""
+# The law each controller code calls (the branches of the loop's ``control``).
+_LAWS = {
+    NONE: None,
+    PD: "_law_pd(False, Jc, Gc, q, qd, Kp, Kd, R, tau)",
+    PD_GRAVITY: "_law_pd(True, Jc, Gc, q, qd, Kp, Kd, R, tau)",
+    COMPUTED_TORQUE: "_law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau)",
+    PD_PLUS: "_law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau)",
+    SLOTINE_LI: "_law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd)",
+}
+_ALLOCATION_FREE = {NONE, PD, PD_GRAVITY}
+_STEP = ("_advance",)
+_RUN = ("_run", "_record", "_deriv", "_lyapunov", "_kinetic", "_potential")
+_NO_CLAMP = """
+@kernel(refcount=False)
+def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
+    pass  # this module is generated for runs without hard stops: never called
+
+"""
+_CONTROL = """
+@kernel(refcount={refcount})
+def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
+            ys, tau, zd):
+    for i in range(q.shape[0]):
+        tau[i] = 0.0
+{law}    _saturate(tau, tau_max, tau_ff)
+
+"""
+_modules: dict = {}  # source hash -> module
+_loops: dict = {}  # the robots' numbers -> the module's loop
+_lock = threading.Lock()
+
+
+def cache_dir() -> str:
+    """The first writable of the directories the module docstring lists."""
+    home = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    places = [os.environ.get("KINEDYN_CACHE_DIR"), os.path.join(home, "kinedyn"),
+              os.path.join(tempfile.gettempdir(), f"kinedyn-{os.getuid()}")]
+    for path in places:
+        if not path:
+            continue
+        path = os.path.join(path, "generated")
+        try:
+            os.makedirs(path, exist_ok=True)
+            with tempfile.TemporaryFile(dir=path):
+                pass
+            return path
+        except OSError:
+            continue
+    raise KinedynError("codegen=True needs a writable directory for the generated code: set "
+                       "KINEDYN_CACHE_DIR to one")
+
+
+def _light(source: str, light: bool) -> str:
+    """A loop function's source decorated for the specialised module."""
+    head, rest = source.split("\n", 1)
+    if not head.startswith("@"):
+        raise RuntimeError(f"kinedyn.control._codegen: no decorator on {head!r}")
+    return f"@kernel(refcount={not light})\n{rest}\n"
+
+
+def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
+    from kinedyn.control import _kernels
+    from kinedyn.dynamics._generated import (aba_source, gravity_source, kinetic_source,
+                                             potential_source)
+
+    loop = inspect.getsource(_kernels)
+    if loop.count(_IMPORT) != 1:  # the loop changed: keep this module in step
+        raise RuntimeError("kinedyn.control._codegen: the loop's import of aba and gravity "
+                           "was not found")
+    generated = [aba_source(J, G, flags)[0], gravity_source(Jc, Gc)[0]]
+    generic = "coriolis, crba, kinetic, potential, rnea"
+    same = J.shape == Jc.shape and bool((J == Jc).all() and (G == Gc).all())
+    if same:
+        # the energies are the plant's (E) and the controller's (V): one robot, generated
+        generated += [kinetic_source(J, G)[0], potential_source(J, G)[0]]
+        generic = "coriolis, crba, rnea"
+    # The hard stops' impulse needs the (allocating) CRBA: with them, reference counting.
+    light = ctrl in _ALLOCATION_FREE and not clamp
+    law = "" if _LAWS[ctrl] is None else ("    _reference(breaks, coeffs, t, q, qd, R)\n"
+                                          f"    {_LAWS[ctrl]}\n")
+    # Later definitions replace the loop's own (names are looked up when compiled). The
+    # steps run without reference counting when the law allows; the whole run (records
+    # too) when the energies are generated as well.
+    tail = [_CONTROL.format(refcount=not light, law=law)]
+    for name in _STEP + (_RUN if same else ()):
+        tail.append(_light(inspect.getsource(getattr(_kernels, name)), light))
+    if light:
+        tail.append(_NO_CLAMP)
+    return (loop.replace(_IMPORT, "") + _HEADER.format(generic=generic)
+            + "\n\n".join(generated) + "\n" + "\n".join(tail))
+
+
+def simulate_kernel(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool):
+    """``simulate_rows`` (the loop's signature) with the ABA of the plant ``J, G`` (drive
+    terms of ``flags``) and the gravity of the controller's model ``Jc, Gc`` generated,
+    for the law ``ctrl`` (a code of :mod:`kinedyn.control._kernels`) alone, and for runs
+    with hard stops (``clamp``, limit mode CLAMP_AT_LIMITS) or without."""
+    numbers = (J.tobytes(), J.shape, G.tobytes(), flags, Jc.tobytes(), Jc.shape, Gc.tobytes(),
+               ctrl, bool(clamp))
+    with _lock:
+        if numbers in _loops:  # (tracing and hashing cost ~10 ms: once per process)
+            return _loops[numbers]
+    src = _source(J, G, flags, Jc, Gc, ctrl, clamp)
+    key = hashlib.sha256(src.encode()).hexdigest()[:20]
+    with _lock:
+        if key in _modules:
+            _loops[numbers] = _modules[key].simulate_rows
+            return _loops[numbers]
+        name = f"kinedyn_generated_{key}"
+        path = os.path.join(cache_dir(), name + ".py")
+        try:
+            with open(path, encoding="utf-8") as f:
+                same = f.read() == src
+        except OSError:
+            same = False
+        if not same:  # (a rewrite would change the file's stamp and void numba's cache)
+            tmp = f"{path}.{os.getpid()}.{threading.get_ident()}.tmp"
+            with open(tmp, "w", encoding="utf-8") as f:
+                f.write(src)
+            os.replace(tmp, path)
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        _modules[key] = module
+        _loops[numbers] = module.simulate_rows
+        return module.simulate_rows

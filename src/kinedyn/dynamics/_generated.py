@@ -1,0 +1,363 @@
+"""Dynamics kernels generated for one robot: ABA and gravity as straight-line code.
+
+The layer's kernels (:mod:`kinedyn.dynamics._kernels`) read the robot from its packed
+arrays and loop over joints; these are the same algorithms traced once on a
+:class:`~kinedyn.kernels.tape.Tape` with the robot's numbers as constants, so the zeros
+and ones of its geometry cost nothing and the loops, the reads of ``J`` and the branches
+on joint kinds are gone. They keep the layer's signature (``J, G`` are accepted and
+unused) and statuses, so a module may take them in place of the layer's.
+
+ABA here runs in link coordinates (Featherstone's form: the inertias are constants in
+their own links, and each joint's transform is split into its constant origin and its
+rotation about the axis, which is sparse); the layer's ABA runs in base coordinates. They
+agree to rounding (about 1e-15 relative), not bit for bit.
+
+Vectors are ``[linear; angular]``; a transform is a list of stages ``(R, p)``, each the
+pose of the child in the parent.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from kinedyn.compiled import (C_ARMATURE, C_AXIS, C_DAMPING, C_FRICTION, C_INERTIA, C_KIND,
+                              C_P, C_POINT, C_R, G_GRAVITY, PRISMATIC)
+from kinedyn.kernels.tape import Tape, Var, add, dot, mul, neg, snap, sub
+
+ARMATURE = 1
+FRICTION = 2
+
+__all__ = ["aba_source", "gravity_source", "kinetic_source", "potential_source"]
+
+
+# --- 3-vectors and 3x3 matrices as lists ------------------------------------------------
+
+def _cross(a, b):
+    return [sub(mul(a[1], b[2]), mul(a[2], b[1])), sub(mul(a[2], b[0]), mul(a[0], b[2])),
+            sub(mul(a[0], b[1]), mul(a[1], b[0]))]
+
+
+def _vadd(a, b):
+    return [add(x, y) for x, y in zip(a, b)]
+
+
+def _mv(R, x):
+    return [dot(R[r], x) for r in range(3)]
+
+
+def _mtv(R, x):
+    return [dot([R[0][r], R[1][r], R[2][r]], x) for r in range(3)]
+
+
+def _col(R, c):
+    return [R[0][c], R[1][c], R[2][c]]
+
+
+def _mm(A, B):
+    return [[dot(A[r], _col(B, c)) for c in range(3)] for r in range(3)]
+
+
+def _sym(f):
+    """The symmetric 3x3 matrix with upper entries ``f(r, c)`` (each computed once)."""
+    M = [[None] * 3 for _ in range(3)]
+    for r in range(3):
+        for c in range(r, 3):
+            M[r][c] = M[c][r] = f(r, c)
+    return M
+
+
+def _skew(p):
+    return [[0.0, neg(p[2]), p[1]], [p[2], 0.0, neg(p[0])], [neg(p[1]), p[0], 0.0]]
+
+
+def _T(A):
+    return [[A[c][r] for c in range(3)] for r in range(3)]
+
+
+# --- the joint transform ----------------------------------------------------------------
+
+def _frames(J):
+    """Per joint ``(R0, p0, a, prismatic, inertia)``, with each link's frame moved onto its
+    joint's axis: the packed frame of link ``i`` has the axis through the point ``r_i``;
+    here the frame ``i'`` is the packed one shifted by ``r_i`` (same axes), so the joint is
+    a rotation about an axis through the origin, ``S = (0, a)``, with no translation
+    depending on ``q``. The origins become ``Trans(-r_{i-1}) origin_i Trans(r_i)`` and the
+    inertias are taken about the new origin (the torques, accelerations and energies are
+    the same in any frame)."""
+    out = []
+    r_prev = np.zeros(3)
+    for i in range(J.shape[0]):
+        R0 = np.array([[snap(J[i, C_R + 3 * r + c]) for c in range(3)] for r in range(3)])
+        a = np.array([snap(J[i, C_AXIS + k]) for k in range(3)])
+        prismatic = J[i, C_KIND] == PRISMATIC
+        r = np.zeros(3) if prismatic else np.array(J[i, C_POINT:C_POINT + 3], dtype=float)
+        p0 = np.array(J[i, C_P:C_P + 3], dtype=float) + R0 @ r - r_prev
+        m, h0, h1, h2, xx, xy, yy, xz, yz, zz = (float(x) for x in J[i, C_INERTIA:C_INERTIA + 10])
+        h = np.array([h0, h1, h2])
+        Io = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        # rotational inertia about r: I_o - 2 (h.r) 1 + r h^T + h r^T + m (|r|^2 1 - r r^T)
+        Ir = (Io - 2.0 * (h @ r) * np.eye(3) + np.outer(r, h) + np.outer(h, r)
+              + m * ((r @ r) * np.eye(3) - np.outer(r, r)))
+        hr = h - m * r
+        inertia = (m, hr[0], hr[1], hr[2], Ir[0, 0], Ir[0, 1], Ir[1, 1], Ir[0, 2], Ir[1, 2],
+                   Ir[2, 2])
+        out.append((R0.tolist(), p0.tolist(), a.tolist(), prismatic, inertia))
+        r_prev = r
+    return out
+
+
+def _stages(tape: Tape, F, i):
+    """Joint ``i``'s transform ``origin_i @ exp([S_i] q_i)`` as two stages, and ``S_i``
+    (``F``: :func:`_frames`)."""
+    R0, p0, a, prismatic, _ = F[i]
+    q = tape.input(f"q[{i}]")
+    if prismatic:
+        E = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        t = [mul(ak, q) for ak in a]
+        S = a + [0.0, 0.0, 0.0]
+    else:
+        c, s = tape.call("cos", q), tape.call("sin", q)
+        axis = [k for k in range(3) if a[k] != 0.0]
+        if len(axis) == 1 and abs(a[axis[0]]) == 1.0:
+            # about a coordinate axis: the rotation moves the two other coordinates only
+            k = axis[0]
+            j, l = (k + 1) % 3, (k + 2) % 3
+            sk = s if a[k] > 0 else neg(s)
+            E = [[0.0] * 3 for _ in range(3)]
+            E[k][k] = 1.0
+            E[j][j], E[l][l] = c, c
+            E[j][l], E[l][j] = neg(sk), sk
+        else:
+            v = sub(1.0, c)
+            E = [[add(mul(mul(a[rr], a[cc]), v), c if rr == cc else 0.0)
+                  for cc in range(3)] for rr in range(3)]
+            sa = _skew([mul(ak, s) for ak in a])
+            E = [[add(E[rr][cc], sa[rr][cc]) for cc in range(3)] for rr in range(3)]
+        t = [0.0, 0.0, 0.0]
+        S = [0.0, 0.0, 0.0] + a
+    return [(R0, p0), (E, t)], [float(x) for x in S]
+
+
+def _motion_in(stages, m):
+    """Parent motion ``(v, w)`` in child coordinates (``Xup m``)."""
+    v, w = m[:3], m[3:]
+    for R, p in stages:
+        v, w = _mtv(R, _vadd(v, _cross(w, p))), _mtv(R, w)
+    return v + w
+
+
+def _force_out(stages, f):
+    """Child force ``(f, n)`` in parent coordinates (``Xup^T f``)."""
+    fl, fn = f[:3], f[3:]
+    for R, p in reversed(stages):
+        fl = _mv(R, fl)
+        fn = _vadd(_mv(R, fn), _cross(p, fl))
+    return fl + fn
+
+
+def _inertia_out(stages, I):
+    """A child's symmetric 6x6 (articulated) inertia in parent coordinates
+    (``Xup^T I Xup``), as blocks ``[[A, B], [B^T, C]]``."""
+    A, B, C = I
+    for R, p in reversed(stages):
+        RA, RC = _mm(R, A), _mm(R, C)
+        A = _sym(lambda r, c: dot(RA[r], R[c]))
+        C = _sym(lambda r, c: dot(RC[r], R[c]))
+        B = _mm(_mm(R, B), _T(R))
+        # shift to the parent's origin: v_child = v - [p] w
+        P = _skew(p)
+        AP = _mm(A, P)
+        B2 = [[sub(B[r][c], AP[r][c]) for c in range(3)] for r in range(3)]
+        PB = _mm(P, B)
+        PAP = _mm(P, AP)
+        C = _sym(lambda r, c: sub(add(C[r][c], add(PB[r][c], PB[c][r])), PAP[r][c]))
+        B = B2
+    return A, B, C
+
+
+def _imv(I, x):
+    """``I x`` for blocks ``[[A, B], [B^T, C]]``."""
+    A, B, C = I
+    lin = _vadd(_mv(A, x[:3]), _mv(B, x[3:]))
+    ang = _vadd(_mtv(B, x[:3]), _mv(C, x[3:]))
+    return lin + ang
+
+
+def _rigid(F, i):
+    """Link ``i``'s spatial inertia about its origin, ``[[m 1, -[h]], [[h], I_o]]``."""
+    m, h0, h1, h2, xx, xy, yy, xz, yz, zz = F[i][4]
+    A = [[m, 0.0, 0.0], [0.0, m, 0.0], [0.0, 0.0, m]]
+    B = [[0.0, h2, -h1], [-h2, 0.0, h0], [h1, -h0, 0.0]]
+    C = [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]
+    return A, B, C
+
+
+def _mcross(v, m):
+    """``v x m`` for motion vectors."""
+    return _vadd(_cross(v[3:], m[:3]), _cross(v[:3], m[3:])) + _cross(v[3:], m[3:])
+
+
+def _fcross(v, f):
+    """``v x* f``."""
+    return _cross(v[3:], f[:3]) + _vadd(_cross(v[3:], f[3:]), _cross(v[:3], f[:3]))
+
+
+def _sign(tape: Tape, x: Var) -> Var:
+    return tape.line(f"(1.0 if {x.name} > 0.0 else (-1.0 if {x.name} < 0.0 else 0.0))",
+                     ("sign", x.name))
+
+
+def _function(name: str, args: str, checks: str, tape: Tape, tail: list[str]) -> tuple[str, int]:
+    """The kernel's source, with only the tape's lines that ``tail`` needs, and their
+    number."""
+    live = tape.live(tail)
+    body = [f"if not ({checks}):", "    return NONFINITE", *live, *tail]
+    lines = []
+    for entry in body:
+        lines.extend("    " + s for s in entry.split("\n"))
+    return f"@kernel\ndef {name}({args}):\n" + "\n".join(lines) + "\n", len(live)
+
+
+def _out(x) -> str:
+    return x.name if isinstance(x, Var) else repr(float(x))
+
+
+# --- the algorithms ---------------------------------------------------------------------
+
+def aba_source(J: np.ndarray, G: np.ndarray, flags: int, name: str = "aba") -> tuple[str, int]:
+    """Source of ``name(J, G, q, qd, tau, flags, out) -> status``: forward dynamics of the
+    robot packed as ``J (n, NJ), G (NG,)`` with the drive terms of ``flags`` (ARMATURE,
+    FRICTION) built in; ``out`` ``(n,)`` gets ``qdd``. Returns the source and its number
+    of lines of arithmetic."""
+    tape = Tape()
+    n = J.shape[0]
+    F = _frames(J)
+    X, S, v, c, IA, pA = [], [], [], [], [], []
+    for i in range(n):
+        st, Si = _stages(tape, F, i)
+        X.append(st)
+        S.append(Si)
+        qd = tape.input(f"qd[{i}]")
+        vJ = [mul(s, qd) for s in Si]
+        vi = vJ if i == 0 else _vadd(_motion_in(st, v[i - 1]), vJ)
+        v.append(vi)
+        c.append(_mcross(vi, vJ))
+        IA.append(_rigid(F, i))
+        pA.append(_fcross(vi, _imv(IA[i], vi)))
+    U, Dinv, u = [None] * n, [None] * n, [None] * n
+    tail_fail = None
+    for i in range(n - 1, -1, -1):
+        Ui = _imv(IA[i], S[i])
+        D = dot(S[i], Ui)
+        ui = sub(tape.input(f"tau[{i}]"), dot(S[i], pA[i]))
+        if flags & ARMATURE:
+            D = add(D, float(J[i, C_ARMATURE]))
+        if flags & FRICTION:
+            qd = tape.input(f"qd[{i}]")
+            ui = sub(ui, add(mul(float(J[i, C_DAMPING]), qd),
+                             mul(float(J[i, C_FRICTION]), _sign(tape, qd))))
+        if isinstance(D, Var):
+            tape.check(f"if not {D.name} > 0.0:\n    return {i + 1}")
+        elif not D > 0.0:
+            tail_fail = i + 1  # no inertia moves with joint i, whatever q
+            break
+        U[i], u[i] = Ui, ui
+        Dinv[i] = tape.op("/", 1.0, D) if isinstance(D, Var) else 1.0 / D
+        if i > 0:
+            Ud = [mul(x, Dinv[i]) for x in Ui]
+            A, B, C = IA[i]
+            # S is in the null space of I^a = I^A - U U^T / D. For a joint along a
+            # coordinate axis (S = +-e_k: DH, most URDF), row and column k are zero: set
+            # so, not computed as a difference that rounds to ~1e-16.
+            nz = [k for k in range(6) if S[i][k] != 0.0]
+            z = nz[0] if len(nz) == 1 and abs(S[i][nz[0]]) == 1.0 else -1
+
+            def ia(r, k, M):
+                return 0.0 if r == z or k == z else sub(M[r % 3][k % 3], mul(Ui[r], Ud[k]))
+
+            Ia = (_sym(lambda r, k: ia(r, k, A)),
+                  [[ia(r, 3 + k, B) for k in range(3)] for r in range(3)],
+                  _sym(lambda r, k: ia(3 + r, 3 + k, C)))
+            pa = _vadd(_vadd(pA[i], _imv(Ia, c[i])), [mul(x, ui) for x in Ud])
+            IP = _inertia_out(X[i], Ia)
+            Ap, Bp, Cp = IA[i - 1]
+            IA[i - 1] = tuple([[add(M0[r][k], M1[r][k]) for k in range(3)] for r in range(3)]
+                              for M0, M1 in zip((Ap, Bp, Cp), IP))
+            pA[i - 1] = _vadd(pA[i - 1], _force_out(X[i], pa))
+    if tail_fail is not None:
+        return _function(name, "J, G, q, qd, tau, flags, out",
+                         "finite(q) and finite(qd) and finite(tau)", Tape(),
+                         [f"return {tail_fail}"])
+    g = [-float(G[G_GRAVITY + k]) for k in range(3)]
+    a = g + [0.0, 0.0, 0.0]
+    tail = []
+    for i in range(n):
+        ai = _vadd(_motion_in(X[i], a), c[i])
+        qdd = mul(sub(u[i], dot(U[i], ai)), Dinv[i])
+        tail.append(f"out[{i}] = {_out(qdd)}")
+        a = _vadd(ai, [mul(s, qdd) for s in S[i]])
+    return _function(name, "J, G, q, qd, tau, flags, out",
+                     "finite(q) and finite(qd) and finite(tau)", tape, tail + ["return 0"])
+
+
+def gravity_source(J: np.ndarray, G: np.ndarray, name: str = "gravity") -> tuple[str, int]:
+    """Source of ``name(J, G, q, flags, out) -> status``: ``g(q)`` [N m or N] into ``out``
+    ``(n,)``, RNEA at rest in link coordinates. Returns the source and its arithmetic lines."""
+    tape = Tape()
+    n = J.shape[0]
+    F = _frames(J)
+    X, S, f = [], [], []
+    a = [-float(G[G_GRAVITY + k]) for k in range(3)] + [0.0, 0.0, 0.0]
+    for i in range(n):
+        st, Si = _stages(tape, F, i)
+        X.append(st)
+        S.append(Si)
+        a = _motion_in(st, a)
+        f.append(_imv(_rigid(F, i), a))
+    tail = []
+    for i in range(n - 1, -1, -1):
+        tau = dot(S[i], f[i])
+        tail.append(f"out[{i}] = {_out(tau)}")
+        if i > 0:
+            f[i - 1] = _vadd(f[i - 1], _force_out(X[i], f[i]))
+    return _function(name, "J, G, q, flags, out", "finite(q)", tape, tail[::-1] + ["return 0"])
+
+
+def kinetic_source(J: np.ndarray, G: np.ndarray, name: str = "kinetic") -> tuple[str, int]:
+    """Source of ``name(J, G, q, qd, flags, out) -> status``: ``out[0] = K = 1/2 sum_i v_i .
+    I_i v_i`` [J] (link coordinates), plus the rotors' ``1/2 armature_i qd_i^2`` with the
+    flag ARMATURE. Returns the source and its arithmetic lines."""
+    tape = Tape()
+    F = _frames(J)
+    K, Kr, v = 0.0, 0.0, None
+    for i in range(J.shape[0]):
+        st, Si = _stages(tape, F, i)
+        qd = tape.input(f"qd[{i}]")
+        vJ = [mul(s, qd) for s in Si]
+        v = vJ if v is None else _vadd(_motion_in(st, v), vJ)
+        K = add(K, dot(v, _imv(_rigid(F, i), v)))
+        Kr = add(Kr, mul(float(J[i, C_ARMATURE]), mul(qd, qd)))
+    tail = [f"out[0] = 0.5 * {_out(K)}", "if flags & 1:", f"    out[0] += 0.5 * {_out(Kr)}",
+            "return 0"]
+    return _function(name, "J, G, q, qd, flags, out", "finite(q) and finite(qd)", tape, tail)
+
+
+def potential_source(J: np.ndarray, G: np.ndarray, name: str = "potential") -> tuple[str, int]:
+    """Source of ``name(J, G, q, flags, out) -> status``: ``out[0] = P = -g . sum_i m_i
+    p_ci`` [J], about the base origin as the layer's ``potential``. Returns the source and
+    its arithmetic lines."""
+    tape = Tape()
+    R = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    p = [0.0, 0.0, 0.0]
+    h = [0.0, 0.0, 0.0]
+    F = _frames(J)
+    for i in range(J.shape[0]):
+        st, _ = _stages(tape, F, i)
+        for Rs, ps in st:
+            p = _vadd(p, _mv(R, ps))
+            R = _mm(R, Rs)
+        m = F[i][4][0]
+        hi = list(F[i][4][1:4])
+        h = _vadd(h, _vadd(_mv(R, hi), [mul(m, x) for x in p]))
+    P = neg(dot([float(G[G_GRAVITY + k]) for k in range(3)], h))
+    return _function(name, "J, G, q, flags, out", "finite(q)", tape,
+                     [f"out[0] = {_out(P)}", "return 0"])
