@@ -4,7 +4,8 @@ puma560 (``kd.models.load("puma560")``) under PD + gravity compensation to a set
 at 1 kHz (10 000 RK4 steps, 4 gravity + ABA evaluations each):
 
 - kinedyn: ``simulate(..., method="rk4")``, the whole loop compiled (controller, ABA and the
-  gravity kernel inside it);
+  gravity kernel inside it), and with ``codegen=True``: the loop specialised to this robot
+  and law, on ABA, gravity and energies generated as straight-line code;
 - anchor: a Python RK4 loop calling ``pin.computeGeneralizedGravity`` and ``pin.aba`` on a
   Pinocchio model built from the same parameters (``tests/pin_oracle.py``), the controller
   in numpy.
@@ -53,14 +54,23 @@ def _pin_rk4(model, data, q, qd, Kp, Kd, q_des, h, steps):
     return q, qd
 
 
-def _floor(robot, steps: int) -> dict:
+def _floor(robot, steps: int, generated: bool = False) -> dict:
     """The floor under the compiled loop: 4 steps x (ABA, gravity) called from a bare numba
-    RK4 loop, no controller, no recording [us a step]. Only its cost matters: the positions
-    advance by Euler (one line less than RK4's)."""
+    RK4 loop, no controller, no recording [us a step], on the layer's kernels or on those
+    generated for the robot. Only its cost matters: the positions advance by Euler (one
+    line less than RK4's)."""
     import numba
 
     from kinedyn.compiled import compiled
-    from kinedyn.dynamics._kernels import aba, gravity
+    from kinedyn.dynamics import _kernels
+
+    aba, gravity = _kernels.aba, _kernels.gravity
+    if generated:
+        from kinedyn.control._codegen import dynamics_kernels
+
+        c = compiled(robot)
+        gen = dynamics_kernels(c.J, c.G)
+        aba, gravity = gen.aba, gen.gravity
 
     @numba.njit
     def rk4(J, G, q, qd, N, h, with_g):
@@ -86,7 +96,8 @@ def _floor(robot, steps: int) -> dict:
         return q
 
     c = compiled(robot)
-    out = {"robot": robot.name, "what": "floor: bare RK4 loop"}
+    out = {"robot": robot.name,
+           "what": f"floor: bare RK4 loop{', generated kernels' if generated else ''}"}
     for key, wg in (("aba_us_per_step", False), ("aba_gravity_us_per_step", True)):
         rk4(c.J, c.G, np.zeros(robot.n), np.zeros(robot.n), 2, 1e-3, wg)
         best = float("inf")
@@ -118,29 +129,30 @@ def run(quick: bool = False) -> list[dict]:
     t = np.linspace(0.0, t_end, steps + 1)
     q0, qd0 = np.zeros(robot.n), np.zeros(robot.n)
 
-    simulate(robot, q0, qd0, t[:3], ctl, method="rk4")  # compile (or load the disk cache)
-    best = float("inf")
-    for _ in range(3):
-        t0 = time.perf_counter()
-        res = simulate(robot, q0, qd0, t, ctl, method="rk4")
-        best = min(best, time.perf_counter() - t0)
-    t0 = time.perf_counter()
-    qp, qdp = _pin_rk4(model, data, q0.copy(), qd0.copy(), Kp, Kd, q_des, 1.0 / RATE, steps)
-    anchor = time.perf_counter() - t0
-    if not np.allclose(res.q[-1], qp, atol=1e-9) or not np.allclose(res.qd[-1], qdp, atol=1e-8):
-        raise AssertionError(f"kinedyn and Pinocchio RK4 disagree: {res.q[-1]} vs {qp}")
-    rows = [row("puma560", f"RK4 PD+g {t_end:g} s @1kHz", "out 1 kHz", best * 1e6, "pinocchio",
-                anchor * 1e6)]
-    # The same 1 kHz steps, recording the state (and energy, V) at 100 Hz only.
+    def best_of(fn, repeat=3):
+        fn()  # compile (or load the disk cache)
+        best = float("inf")
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            out = fn()
+            best = min(best, time.perf_counter() - t0)
+        return best, out
+
+    # (best of three on both sides)
+    anchor, (qp, qdp) = best_of(lambda: _pin_rk4(model, data, q0.copy(), qd0.copy(), Kp, Kd,
+                                                 q_des, 1.0 / RATE, steps), repeat=2)
+    rows = []
+    # Output at every step, and the same 1 kHz steps recording (state, energy, V) at 100 Hz.
     t100 = t[::10]
-    best100 = float("inf")
-    for _ in range(3):
-        t0 = time.perf_counter()
-        r100 = simulate(robot, q0, qd0, t100, ctl, method="rk4", substeps=10)
-        best100 = min(best100, time.perf_counter() - t0)
-    assert np.allclose(r100.q[-1], qp, atol=1e-9)
-    rows.append(row("puma560", f"RK4 PD+g {t_end:g} s @1kHz", "out 100 Hz", best100 * 1e6,
-                    "pinocchio", anchor * 1e6))
+    for cg, label in ((False, ""), (True, ", codegen")):
+        for tt, sub, mode in ((t, 1, "out 1 kHz"), (t100, 10, "out 100 Hz")):
+            best, res = best_of(lambda: simulate(robot, q0, qd0, tt, ctl, method="rk4",
+                                                 substeps=sub, codegen=cg))
+            if not np.allclose(res.q[-1], qp, atol=1e-9) or not np.allclose(res.qd[-1], qdp,
+                                                                            atol=1e-8):
+                raise AssertionError(f"kinedyn and Pinocchio RK4 disagree: {res.q[-1]} vs {qp}")
+            rows.append(row("puma560", f"RK4 PD+g {t_end:g} s @1kHz{label}", mode, best * 1e6,
+                            "pinocchio", anchor * 1e6))
 
     # The adaptive law (regressor, update, estimate integrated with the state) compiled,
     # against the same steps in kinedyn's Python loop (what ran it before it was compiled).
@@ -168,16 +180,20 @@ def run(quick: bool = False) -> list[dict]:
     B = 100 if quick else 1000
     rng = np.random.default_rng(0)
     Q0 = q_des + rng.uniform(-0.5, 0.5, (B, robot.n))
-    simulate(robot, Q0[:2], np.zeros((2, robot.n)), t[:3], ctl, method="rk4", substeps=10)
-    t0 = time.perf_counter()
-    batch = simulate(robot, Q0, np.zeros((B, robot.n)), t100, ctl, method="rk4", substeps=10)
-    dt = time.perf_counter() - t0
-    assert batch.success.all()
-    rows.append(row("puma560", f"RK4 PD+g x{B} batch", "per sim", dt / B * 1e6, "pinocchio",
-                    anchor * 1e6))
-    rows.append({"robot": "puma560", "what": f"batch of {B}", "total_s": dt,
-                 "sims_per_s": B / dt, "steps_per_s": B * steps / dt})
+    for cg, label in ((False, ""), (True, ", codegen")):
+        simulate(robot, Q0[:2], np.zeros((2, robot.n)), t[:3], ctl, method="rk4", substeps=10,
+                 codegen=cg)
+        t0 = time.perf_counter()
+        batch = simulate(robot, Q0, np.zeros((B, robot.n)), t100, ctl, method="rk4",
+                         substeps=10, codegen=cg)
+        dt = time.perf_counter() - t0
+        assert batch.success.all()
+        rows.append(row("puma560", f"RK4 PD+g x{B} batch{label}", "per sim", dt / B * 1e6,
+                        "pinocchio", anchor * 1e6))
+        rows.append({"robot": "puma560", "what": f"batch of {B}{label}", "total_s": dt,
+                     "sims_per_s": B / dt, "steps_per_s": B * steps / dt})
     rows.append(_floor(robot, steps))
+    rows.append(_floor(robot, steps, generated=True))
     return rows
 
 

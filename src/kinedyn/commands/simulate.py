@@ -33,6 +33,9 @@ def register(sub, model_arg) -> None:
     s.add_argument("--joint-limits", choices=("ignore", "stop", "clamp"), default="ignore",
                    help="the model's joint limits: ignore them (default), stop the run when "
                    "a joint leaves them, or clamp (hard inelastic stops)")
+    s.add_argument("--codegen", action="store_true",
+                   help="run on code generated for this robot and law (2-4x faster steps; "
+                   "compiled once per robot and cached, a few seconds the first time)")
     s.add_argument("--plot", metavar="FILE",
                    help="write a figure (q, tau, V) to FILE (.png, .pdf, .svg)")
     s.add_argument("--animate", metavar="FILE", help="write an animation (.gif or .html)")
@@ -93,7 +96,7 @@ def run(args) -> None:
     t = np.linspace(0.0, args.duration, steps + 1)
     t0 = time.perf_counter()
     res = simulate(robot, q0, np.zeros(n), t, ctl, method="rk4", progress=not args.json,
-                   joint_limits=args.joint_limits)
+                   joint_limits=args.joint_limits, codegen=args.codegen)
     elapsed = time.perf_counter() - t0
     good = np.flatnonzero(np.isfinite(res.V))
     rise = float(np.max(np.diff(res.V[good]))) if good.size > 1 else float("nan")
@@ -106,11 +109,12 @@ def run(args) -> None:
             "q_final": qf.tolist(), "error": err.tolist(), "error_norm": float(np.linalg.norm(err)),
             "V_start": float(res.V[0]), "V_end": float(res.V[good[-1]]),
             "V_max_increase": rise, "energy_end": float(res.energy[good[-1]]),
-            "seconds": elapsed}
+            "seconds": elapsed, "codegen": bool(args.codegen)}
     verdict = "non-increasing" if rise <= 1e-9 * max(1.0, res.V[0]) else "INCREASED"
     lines = [f"{robot.name}: {args.controller} from {cli._fmt(q0, 4)} to {cli._fmt(goal, 4)}, "
-             f"{args.duration:g} s at {args.rate:g} Hz (compiled RK4, {elapsed:.2f} s wall; the "
-             "first run compiles)",
+             f"{args.duration:g} s at {args.rate:g} Hz (compiled RK4"
+             f"{', code generated for this robot' if args.codegen else ''}, {elapsed:.2f} s "
+             "wall; the first run compiles)",
              f"  Kp = {cli._fmt(ctl.Kp.diagonal(), 4)}, Kd = {cli._fmt(ctl.Kd.diagonal(), 4)}",
              f"  {res.message}",
              f"  final q      = {cli._fmt(qf)}",

@@ -28,11 +28,12 @@ import sys
 import tempfile
 import threading
 
+from kinedyn.compiled import C_KIND
 from kinedyn.control._kernels import (COMPUTED_TORQUE, NONE, PD, PD_GRAVITY, PD_PLUS,
                                       SLOTINE_LI)
 from kinedyn.errors import KinedynError
 
-__all__ = ["simulate_kernel", "cache_dir"]
+__all__ = ["simulate_kernel", "dynamics_kernels", "load", "cache_dir"]
 
 _IMPORT = "from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, potential, rnea\n"
 _HEADER = """
@@ -56,6 +57,13 @@ _LAWS = {
 }
 _ALLOCATION_FREE = {NONE, PD, PD_GRAVITY}
 _STEP = ("_advance",)
+# The call sites that pass the trigonometry from the law's gravity to the plant's ABA.
+_SHARING = (
+    ("_law_pd", "gravity(Jc, Gc, q, 0, tau)", "gravity_sharing(Jc, Gc, q, 0, tau, R[6:8])"),
+    ("_advance", "aba(J, G, qa, va, tau, flags, Kv[j])",
+     "aba_reusing(J, G, qa, va, tau, flags, Kv[j], R[6:8])"),
+    ("_deriv", "aba(J, G, q, qd, tau, flags, qdd)", "aba_reusing(J, G, q, qd, tau, flags, qdd, R[6:8])"),
+)
 _RUN = ("_run", "_record", "_deriv", "_lyapunov", "_kinetic", "_potential")
 _NO_CLAMP = """
 @kernel(refcount=False)
@@ -128,13 +136,65 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     # Later definitions replace the loop's own (names are looked up when compiled). The
     # steps run without reference counting when the law allows; the whole run (records
     # too) when the energies are generated as well.
+    names = _STEP + (_RUN if same else ())
+    sources = {name: inspect.getsource(getattr(_kernels, name)) for name in names}
+    if ctrl == PD_GRAVITY and (J[:, C_KIND] == Jc[:, C_KIND]).all():
+        # The law's gravity and the plant's ABA are at the same q: one cos and sin each.
+        generated += [aba_source(J, G, flags, "aba_reusing", "reuse")[0],
+                      gravity_source(Jc, Gc, "gravity_sharing", "share")[0]]
+        sources["_law_pd"] = inspect.getsource(_kernels._law_pd)
+        for name, old, new in _SHARING:
+            if name in sources:
+                if sources[name].count(old) != 1:
+                    raise RuntimeError(f"kinedyn.control._codegen: {old!r} not in {name}")
+                sources[name] = sources[name].replace(old, new)
     tail = [_CONTROL.format(refcount=not light, law=law)]
-    for name in _STEP + (_RUN if same else ()):
-        tail.append(_light(inspect.getsource(getattr(_kernels, name)), light))
+    tail += [_light(src, light) for src in sources.values()]
     if light:
         tail.append(_NO_CLAMP)
     return (loop.replace(_IMPORT, "") + _HEADER.format(generic=generic)
             + "\n\n".join(generated) + "\n" + "\n".join(tail))
+
+
+def load(src: str):
+    """The module of source ``src``, written to :func:`cache_dir` under a name hashing it
+    (once: a rewrite would change the file's stamp and void numba's cache) and imported
+    (once per process)."""
+    key = hashlib.sha256(src.encode()).hexdigest()[:20]
+    with _lock:
+        if key in _modules:
+            return _modules[key]
+        name = f"kinedyn_generated_{key}"
+        path = os.path.join(cache_dir(), name + ".py")
+        try:
+            with open(path, encoding="utf-8") as f:
+                same = f.read() == src
+        except OSError:
+            same = False
+        if not same:
+            tmp = f"{path}.{os.getpid()}.{threading.get_ident()}.tmp"
+            with open(tmp, "w", encoding="utf-8") as f:
+                f.write(src)
+            os.replace(tmp, path)
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        _modules[key] = module
+        return module
+
+
+def dynamics_kernels(J, G, flags: int = 0):
+    """A module with the generated ``aba`` (drive terms of ``flags``), ``gravity``,
+    ``kinetic`` and ``potential`` of the robot packed as ``J, G``, each with the layer's
+    signature (:mod:`kinedyn.dynamics._generated`)."""
+    from kinedyn.dynamics._generated import (aba_source, gravity_source, kinetic_source,
+                                             potential_source)
+
+    head = _HEADER.format(generic="crba").split("\n", 3)[3]  # the imports, without the title
+    return load("from kinedyn.kernels._jit import kernel\n" + head + "\n\n".join(
+        [aba_source(J, G, flags)[0], gravity_source(J, G)[0], kinetic_source(J, G)[0],
+         potential_source(J, G)[0]]))
 
 
 def simulate_kernel(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool):
@@ -147,28 +207,7 @@ def simulate_kernel(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool):
     with _lock:
         if numbers in _loops:  # (tracing and hashing cost ~10 ms: once per process)
             return _loops[numbers]
-    src = _source(J, G, flags, Jc, Gc, ctrl, clamp)
-    key = hashlib.sha256(src.encode()).hexdigest()[:20]
+    loop = load(_source(J, G, flags, Jc, Gc, ctrl, clamp)).simulate_rows
     with _lock:
-        if key in _modules:
-            _loops[numbers] = _modules[key].simulate_rows
-            return _loops[numbers]
-        name = f"kinedyn_generated_{key}"
-        path = os.path.join(cache_dir(), name + ".py")
-        try:
-            with open(path, encoding="utf-8") as f:
-                same = f.read() == src
-        except OSError:
-            same = False
-        if not same:  # (a rewrite would change the file's stamp and void numba's cache)
-            tmp = f"{path}.{os.getpid()}.{threading.get_ident()}.tmp"
-            with open(tmp, "w", encoding="utf-8") as f:
-                f.write(src)
-            os.replace(tmp, path)
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-        _modules[key] = module
-        _loops[numbers] = module.simulate_rows
-        return module.simulate_rows
+        _loops[numbers] = loop
+    return loop

@@ -145,9 +145,11 @@ def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_
             ys, tau, zd):
     """The torque of controller ``ctrl`` into ``tau`` (and, for Slotine-Li, the estimate's
     rate into ``zd``), computed with the controller's own model ``Jc, Gc`` (which may differ
-    from the simulated plant's). ``R`` ``(6, n)`` scratch: the reference ``q_r, qd_r,
+    from the simulated plant's). ``R`` ``(8, n)`` scratch: the reference ``q_r, qd_r,
     qdd_r`` in rows 0-2, then ``e`` and ``ed`` in rows 3-4 (Slotine-Li: ``v_r``, ``a_r`` in
-    rows 1-2 and ``s`` in row 5); ``Y`` ``(n, nz)`` and ``ys`` ``(nz,)`` scratch. One law
+    rows 1-2 and ``s`` in row 5); rows 6-7 are the specialised loop's (the cosines and sines
+    of ``q`` its law's gravity shares with its ABA); ``Y`` ``(n, nz)`` and ``ys`` ``(nz,)``
+    scratch. One law
     per function, so that the loop specialised to a robot and a law
     (:mod:`kinedyn.control._codegen`) calls its law alone."""
     for i in range(q.shape[0]):
@@ -349,10 +351,9 @@ def _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, Ga
                 for i in range(nz):
                     za[i] = z[i] + c * Kz[j - 1, i]
                 tj = ts + c
-            # the one evaluation of the closed loop, f(t, x) -> (Kv[j], Kz[j])
-            if not (_finite(qa) and _finite(va) and _finite(za)):
-                st = -1
-                break
+            # The one evaluation of the closed loop, f(t, x) -> (Kv[j], Kz[j]). A non-finite
+            # stage state needs no check here: it reaches ABA (through q, qd or tau), which
+            # reports it.
             control(ctrl, Jc, Gc, tj, qa, va, za, Kp, Kd, Gam, breaks, coeffs, tau_ff,
                     tau_max, Cm, R, Y, ys, tau, Kz[j])
             st = aba(J, G, qa, va, tau, flags, Kv[j])
@@ -457,7 +458,7 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
         Lc = np.empty((n, n))
         ic = np.empty(n, dtype=np.int64)
         bc = np.empty(n)
-        R = np.empty((6, n))
+        R = np.empty((8, n))
         Y = np.empty((n, nz))
         ys = np.empty(nz)
         x = np.empty(2 * n)

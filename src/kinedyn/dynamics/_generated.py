@@ -90,7 +90,12 @@ def _frames(J):
         a = np.array([snap(J[i, C_AXIS + k]) for k in range(3)])
         prismatic = J[i, C_KIND] == PRISMATIC
         r = np.zeros(3) if prismatic else np.array(J[i, C_POINT:C_POINT + 3], dtype=float)
-        p0 = np.array(J[i, C_P:C_P + 3], dtype=float) + R0 @ r - r_prev
+        pj = np.array(J[i, C_P:C_P + 3], dtype=float)
+        p0 = pj + R0 @ r - r_prev
+        # (a coordinate that cancels, as 0.672 cos(pi/2), is 0: rounding residue at the
+        # scale of the terms would make the tape carry it)
+        p0[np.abs(p0) <= 1e-14 * (1.0 + np.abs(pj).max() + np.abs(r).max()
+                                   + np.abs(r_prev).max())] = 0.0
         m, h0, h1, h2, xx, xy, yy, xz, yz, zz = (float(x) for x in J[i, C_INERTIA:C_INERTIA + 10])
         h = np.array([h0, h1, h2])
         Io = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
@@ -98,6 +103,10 @@ def _frames(J):
         Ir = (Io - 2.0 * (h @ r) * np.eye(3) + np.outer(r, h) + np.outer(h, r)
               + m * ((r @ r) * np.eye(3) - np.outer(r, r)))
         hr = h - m * r
+        # (and terms that cancel in the shift are 0, not residue at the scale of the terms)
+        scale = 1e-14 * (np.abs(Io).max() + m * (r @ r) + np.abs(h).max() * np.abs(r).max())
+        Ir[np.abs(Ir) <= scale] = 0.0
+        hr[np.abs(hr) <= 1e-14 * (np.abs(h).max() + m * np.abs(r).max())] = 0.0
         inertia = (m, hr[0], hr[1], hr[2], Ir[0, 0], Ir[0, 1], Ir[1, 1], Ir[0, 2], Ir[1, 2],
                    Ir[2, 2])
         out.append((R0.tolist(), p0.tolist(), a.tolist(), prismatic, inertia))
@@ -105,9 +114,10 @@ def _frames(J):
     return out
 
 
-def _stages(tape: Tape, F, i):
+def _stages(tape: Tape, F, i, trig: str = "compute"):
     """Joint ``i``'s transform ``origin_i @ exp([S_i] q_i)`` as two stages, and ``S_i``
-    (``F``: :func:`_frames`)."""
+    (``F``: :func:`_frames`). ``trig``: compute ``cos q_i, sin q_i``; or compute them and
+    ``share`` them in row 0 and 1 of the argument ``cs``; or ``reuse`` them from there."""
     R0, p0, a, prismatic, _ = F[i]
     q = tape.input(f"q[{i}]")
     if prismatic:
@@ -115,7 +125,12 @@ def _stages(tape: Tape, F, i):
         t = [mul(ak, q) for ak in a]
         S = a + [0.0, 0.0, 0.0]
     else:
-        c, s = tape.call("cos", q), tape.call("sin", q)
+        if trig == "reuse":
+            c, s = tape.input(f"cs[0, {i}]"), tape.input(f"cs[1, {i}]")
+        else:
+            c, s = tape.call("cos", q), tape.call("sin", q)
+            if trig == "share":
+                tape.check(f"cs[0, {i}] = {c.name}\ncs[1, {i}] = {s.name}")
         axis = [k for k in range(3) if a[k] != 0.0]
         if len(axis) == 1 and abs(a[axis[0]]) == 1.0:
             # about a coordinate axis: the rotation moves the two other coordinates only
@@ -223,17 +238,20 @@ def _out(x) -> str:
 
 # --- the algorithms ---------------------------------------------------------------------
 
-def aba_source(J: np.ndarray, G: np.ndarray, flags: int, name: str = "aba") -> tuple[str, int]:
+def aba_source(J: np.ndarray, G: np.ndarray, flags: int, name: str = "aba",
+               trig: str = "compute") -> tuple[str, int]:
     """Source of ``name(J, G, q, qd, tau, flags, out) -> status``: forward dynamics of the
     robot packed as ``J (n, NJ), G (NG,)`` with the drive terms of ``flags`` (ARMATURE,
-    FRICTION) built in; ``out`` ``(n,)`` gets ``qdd``. Returns the source and its number
-    of lines of arithmetic."""
+    FRICTION) built in; ``out`` ``(n,)`` gets ``qdd``. With ``trig="reuse"`` it takes a
+    last argument ``cs`` ``(2, n)`` holding ``cos q, sin q`` (as :func:`gravity_source`'s
+    ``"share"`` leaves them). Returns the source and its number of lines of arithmetic."""
     tape = Tape()
     n = J.shape[0]
     F = _frames(J)
+    args = "J, G, q, qd, tau, flags, out" + (", cs" if trig != "compute" else "")
     X, S, v, c, IA, pA = [], [], [], [], [], []
     for i in range(n):
-        st, Si = _stages(tape, F, i)
+        st, Si = _stages(tape, F, i, trig)
         X.append(st)
         S.append(Si)
         qd = tape.input(f"qd[{i}]")
@@ -265,11 +283,12 @@ def aba_source(J: np.ndarray, G: np.ndarray, flags: int, name: str = "aba") -> t
         if i > 0:
             Ud = [mul(x, Dinv[i]) for x in Ui]
             A, B, C = IA[i]
-            # S is in the null space of I^a = I^A - U U^T / D. For a joint along a
-            # coordinate axis (S = +-e_k: DH, most URDF), row and column k are zero: set
-            # so, not computed as a difference that rounds to ~1e-16.
+            # Without a rotor, S is in the null space of I^a = I^A - U U^T / D. For a
+            # joint along a coordinate axis (S = +-e_k: DH, most URDF), row and column k
+            # are then zero: set so, not computed as a difference that rounds to ~1e-16.
             nz = [k for k in range(6) if S[i][k] != 0.0]
-            z = nz[0] if len(nz) == 1 and abs(S[i][nz[0]]) == 1.0 else -1
+            rotor = flags & ARMATURE and J[i, C_ARMATURE] != 0.0
+            z = nz[0] if len(nz) == 1 and abs(S[i][nz[0]]) == 1.0 and not rotor else -1
 
             def ia(r, k, M):
                 return 0.0 if r == z or k == z else sub(M[r % 3][k % 3], mul(Ui[r], Ud[k]))
@@ -284,8 +303,7 @@ def aba_source(J: np.ndarray, G: np.ndarray, flags: int, name: str = "aba") -> t
                               for M0, M1 in zip((Ap, Bp, Cp), IP))
             pA[i - 1] = _vadd(pA[i - 1], _force_out(X[i], pa))
     if tail_fail is not None:
-        return _function(name, "J, G, q, qd, tau, flags, out",
-                         "finite(q) and finite(qd) and finite(tau)", Tape(),
+        return _function(name, args, "finite(q) and finite(qd) and finite(tau)", Tape(),
                          [f"return {tail_fail}"])
     g = [-float(G[G_GRAVITY + k]) for k in range(3)]
     a = g + [0.0, 0.0, 0.0]
@@ -295,20 +313,23 @@ def aba_source(J: np.ndarray, G: np.ndarray, flags: int, name: str = "aba") -> t
         qdd = mul(sub(u[i], dot(U[i], ai)), Dinv[i])
         tail.append(f"out[{i}] = {_out(qdd)}")
         a = _vadd(ai, [mul(s, qdd) for s in S[i]])
-    return _function(name, "J, G, q, qd, tau, flags, out",
-                     "finite(q) and finite(qd) and finite(tau)", tape, tail + ["return 0"])
+    return _function(name, args, "finite(q) and finite(qd) and finite(tau)", tape,
+                     tail + ["return 0"])
 
 
-def gravity_source(J: np.ndarray, G: np.ndarray, name: str = "gravity") -> tuple[str, int]:
+def gravity_source(J: np.ndarray, G: np.ndarray, name: str = "gravity",
+                   trig: str = "compute") -> tuple[str, int]:
     """Source of ``name(J, G, q, flags, out) -> status``: ``g(q)`` [N m or N] into ``out``
-    ``(n,)``, RNEA at rest in link coordinates. Returns the source and its arithmetic lines."""
+    ``(n,)``, RNEA at rest in link coordinates. With ``trig="share"`` it takes a last
+    argument ``cs`` ``(2, n)`` and leaves ``cos q, sin q`` there (for an ABA at the same
+    ``q``). Returns the source and its arithmetic lines."""
     tape = Tape()
     n = J.shape[0]
     F = _frames(J)
     X, S, f = [], [], []
     a = [-float(G[G_GRAVITY + k]) for k in range(3)] + [0.0, 0.0, 0.0]
     for i in range(n):
-        st, Si = _stages(tape, F, i)
+        st, Si = _stages(tape, F, i, trig)
         X.append(st)
         S.append(Si)
         a = _motion_in(st, a)
@@ -319,7 +340,8 @@ def gravity_source(J: np.ndarray, G: np.ndarray, name: str = "gravity") -> tuple
         tail.append(f"out[{i}] = {_out(tau)}")
         if i > 0:
             f[i - 1] = _vadd(f[i - 1], _force_out(X[i], f[i]))
-    return _function(name, "J, G, q, flags, out", "finite(q)", tape, tail[::-1] + ["return 0"])
+    args = "J, G, q, flags, out" + (", cs" if trig != "compute" else "")
+    return _function(name, args, "finite(q)", tape, tail[::-1] + ["return 0"])
 
 
 def kinetic_source(J: np.ndarray, G: np.ndarray, name: str = "kinetic") -> tuple[str, int]:

@@ -1,0 +1,277 @@
+"""Code generated per robot: the scalar tape, the generated ABA, gravity and energies against
+the layer's kernels and Pinocchio, and ``simulate(codegen=True)`` against the generic loop
+for every law, with its cache and its errors."""
+import dataclasses
+import os
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import kinedyn as kd
+from kinedyn import trajectory as tj
+from kinedyn.compiled import compiled
+from kinedyn.control import (PD, ComputedTorque, PDGravity, PDPlus, SlotineLi, _codegen,
+                             simulate)
+from kinedyn.dynamics import _kernels as DK
+from kinedyn.kernels import NONFINITE
+from kinedyn.kernels.tape import Tape, snap
+
+from conftest import PANDA_URDF, erd_urdf
+from pin_oracle import pin_q, reduced_to, to_pinocchio
+from random_robots import random_robot
+
+ARM = kd.models.planar2r()
+PUMA = kd.models.load("puma560")
+
+
+# --- the tape ------------------------------------------------------------------------------
+
+def test_tape_folds_constants_and_reuses_lines():
+    tape = Tape()
+    x, y = tape.input("q[0]"), tape.input("q[1]")
+    assert 0.0 * x == 0.0 and 1.0 * x is x and x + 0.0 is x and x - 0.0 is x
+    assert (-1.0 * x).neg is x and -(-x) is x and x - x == 0.0
+    assert 2.0 * 3.0 + x is not None and (2.0 + 3.0) == 5.0
+    a, b = x * y, y * x  # commutes: one line
+    assert a is b
+    assert (x + (-y)).name == (x - y).name  # x + (-y) is x - y, reused
+    before = tape.ops
+    z = x * 2.5 + y
+    assert tape.ops == before + 2
+    live = tape.live([f"out[0] = {z.name}"])
+    assert all("q[" in line or "2.5" in line or " + " in line for line in live)
+    assert not any(line.startswith(a.name + " ") for line in live)  # x*y is dead
+    with pytest.raises(ValueError, match="constant"):
+        tape.call("cos", 0.3)
+
+
+def test_snap_removes_rounding_residue_only():
+    assert snap(np.cos(np.pi / 2)) == 0.0 and snap(-1.0 + 2e-16) == -1.0
+    assert snap(0.5) == 0.5 and snap(1e-12) == 1e-12
+
+
+# --- the generated kernels -----------------------------------------------------------------
+
+def _random(seed, n, **options):
+    return random_robot(np.random.default_rng(seed), n, **options)
+
+
+def _with_drives(robot, rng):
+    return robot.replace(joints=tuple(dataclasses.replace(j, armature=rng.uniform(0.05, 0.5))
+                                      for j in robot.joints))
+
+
+def _close(a, b, what, rel=1e-12):
+    scale = max(1.0, float(np.max(np.abs(b))))
+    assert np.max(np.abs(np.asarray(a) - b)) <= rel * scale, (what, a, b)
+
+
+ROBOTS = {"planar2r": lambda: ARM, "puma560": lambda: PUMA,
+          "stanford": lambda: kd.models.load("stanford"),
+          "random1": lambda: _random(1, 1), "random4": lambda: _random(4, 4),
+          "random7": lambda: _random(7, 7)}
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_generated_kernels_equal_the_layers(name, rng):
+    """Random chains have general axes through points off the link origin, prismatic
+    joints, damping, friction, armature and a random gravity: every branch of the
+    generator."""
+    robot = _with_drives(ROBOTS[name](), rng)
+    c = compiled(robot)
+    n = robot.n
+    for flags in (0, DK.ARMATURE | DK.FRICTION):
+        gen = _codegen.dynamics_kernels(c.J, c.G, flags)
+        for _ in range(5):
+            q, qd, tau = rng.uniform(-2, 2, (3, n))
+            a, b = np.empty(n), np.empty(n)
+            assert gen.aba(c.J, c.G, q, qd, tau, flags, a) == 0
+            DK.aba(c.J, c.G, q, qd, tau, flags, b)
+            _close(a, b, f"aba flags={flags}", 1e-11)
+            if flags:
+                continue
+            assert gen.gravity(c.J, c.G, q, 0, a) == 0
+            DK.gravity(c.J, c.G, q, 0, b)
+            _close(a, b, "gravity")
+            for kflags in (0, DK.ARMATURE):
+                e, f = np.empty(1), np.empty(1)
+                gen.kinetic(c.J, c.G, q, qd, kflags, e)
+                DK.kinetic(c.J, c.G, q, qd, kflags, f)
+                _close(e, f, "kinetic")
+            gen.potential(c.J, c.G, q, 0, e)
+            DK.potential(c.J, c.G, q, 0, f)
+            _close(e, f, "potential")
+
+
+@pytest.mark.parametrize("which", ["panda", "random6"])
+def test_generated_aba_against_pinocchio(which, rng):
+    if which == "panda":
+        path = erd_urdf(PANDA_URDF)
+        robot = kd.Robot.from_urdf(path)
+        model = reduced_to(pin.buildModelFromUrdf(path), robot)
+        model.armature = np.zeros(model.nv)
+    else:
+        robot = _with_drives(_random(6, 6, prismatic=True), rng)
+        model, _ = to_pinocchio(robot)  # with the rotors' armature
+    flags = 0 if which == "panda" else DK.ARMATURE
+    data = model.createData()
+    c = compiled(robot)
+    gen = _codegen.dynamics_kernels(c.J, c.G, flags)
+    for _ in range(5):
+        q, qd, tau = rng.uniform(-2, 2, (3, robot.n))
+        qdd = np.empty(robot.n)
+        assert gen.aba(c.J, c.G, q, qd, tau, flags, qdd) == 0
+        _close(qdd, pin.aba(model, data, pin_q(model, q), qd, tau), "aba", 1e-11)
+        g = np.empty(robot.n)
+        gen.gravity(c.J, c.G, q, 0, g)
+        _close(g, pin.computeGeneralizedGravity(model, data, pin_q(model, q)), "gravity")
+
+
+def test_generated_aba_reports_what_the_layers_does():
+    # A massless last link: nothing moves with the last joint, whatever q.
+    links = list(ARM.links)
+    links[-1] = kd.Link(links[-1].name, 0.0, np.zeros(3), np.zeros((3, 3)))
+    bare = ARM.replace(links=tuple(links))
+    c = compiled(bare)
+    gen = _codegen.dynamics_kernels(c.J, c.G)
+    out = np.empty(2)
+    args = (np.zeros(2), np.zeros(2), np.zeros(2), 0, out)
+    assert gen.aba(c.J, c.G, *args) == DK.aba(c.J, c.G, *args) == 2
+    c = compiled(ARM)
+    gen = _codegen.dynamics_kernels(c.J, c.G)
+    bad = np.array([np.nan, 0.0])
+    assert gen.aba(c.J, c.G, bad, np.zeros(2), np.zeros(2), 0, out) == NONFINITE
+    assert gen.gravity(c.J, c.G, bad, 0, out) == NONFINITE
+    assert gen.kinetic(c.J, c.G, np.zeros(2), bad, 0, out[:1]) == NONFINITE
+
+
+# --- the specialised loop ------------------------------------------------------------------
+
+def _gains(robot, w):
+    m = np.diag(kd.mass_matrix(robot, np.zeros(robot.n)))
+    return m * w**2, 2 * m * w
+
+
+LAWS = {
+    "none": lambda r, qs: None,
+    "pd": lambda r, qs: PD(r, *_gains(r, 20.0), qs),
+    "pd-gravity": lambda r, qs: PDGravity(r, *_gains(r, 10.0), qs, tau_max=50.0),
+    "computed-torque": lambda r, qs: ComputedTorque(r, 25.0, 10.0,
+                                                    tj.quintic(np.zeros(r.n), qs, 1.0)),
+    "pd-plus": lambda r, qs: PDPlus(r, *_gains(r, 10.0), tj.minimum_jerk(np.zeros(r.n), qs, 1)),
+    "slotine-li": lambda r, qs: SlotineLi(r, 5.0, 10.0, 1.0,
+                                          tj.quintic(np.zeros(r.n), qs, 1.0),
+                                          r.inertial_parameters() * 1.2),
+}
+FIELDS = ("q", "qd", "qdd", "tau", "energy", "V", "Vdot", "theta_hat")
+
+
+def _agree(fast, slow):
+    assert np.array_equal(fast.success, slow.success) and fast.message == slow.message
+    for name in FIELDS:
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert (a is None) == (b is None), name
+        if a is not None:
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, err_msg=name)
+
+
+@pytest.mark.parametrize("law", list(LAWS))
+def test_codegen_loop_equals_the_generic_loop(law):
+    ctl = LAWS[law](ARM, np.array([0.5, -0.4]))
+    t = np.linspace(0.0, 1.5, 31)
+    kw = dict(method="rk4", substeps=10, tau=[0.3, -0.2])
+    _agree(simulate(ARM, [0.1, 0.2], [0.0, 0.3], t, ctl, codegen=True, **kw),
+           simulate(ARM, [0.1, 0.2], [0.0, 0.3], t, ctl, **kw))
+
+
+def test_codegen_puma_batch_euler_limits_and_a_wrong_model():
+    qs = np.array([0.3, 0.6, -1.0, 0.2, 0.5, 0.1])
+    Q0 = qs + np.random.default_rng(0).uniform(-0.3, 0.3, (3, 6))
+    t = np.linspace(0.0, 0.5, 11)
+    ctl = LAWS["pd-gravity"](PUMA, qs)
+    for kw in (dict(method="rk4", substeps=20),
+               dict(method="semi-implicit-euler", substeps=20, friction=True, armature=True)):
+        _agree(simulate(PUMA, Q0, np.zeros((3, 6)), t, ctl, codegen=True, **kw),
+               simulate(PUMA, Q0, np.zeros((3, 6)), t, ctl, **kw))
+    # The controller's model is not the plant: its gravity is generated apart.
+    heavy = PUMA.with_payload(2.0)
+    wrong = PDGravity(heavy, *_gains(PUMA, 10.0), qs)
+    _agree(simulate(PUMA, Q0[0], np.zeros(6), t, wrong, method="rk4", codegen=True),
+           simulate(PUMA, Q0[0], np.zeros(6), t, wrong, method="rk4"))
+    # Limits: a stop that ends the run, and hard stops.
+    arm = ARM.replace(joints=tuple(dataclasses.replace(j, lower=-0.3, upper=0.3)
+                                   for j in ARM.joints))
+    tt = np.linspace(0.0, 2.0, 41)
+    for mode in ("stop", "clamp"):
+        fast = simulate(arm, [0.0, 0.0], [2.0, -1.0], tt, method="rk4", joint_limits=mode,
+                        codegen=True)
+        slow = simulate(arm, [0.0, 0.0], [2.0, -1.0], tt, method="rk4", joint_limits=mode)
+        _agree(fast, slow)
+        assert (fast.stop_time == slow.stop_time) or np.isnan(fast.stop_time)
+
+
+def test_codegen_drops_reference_counting_only_where_nothing_allocates():
+    c = compiled(ARM)
+    heavy = compiled(ARM.with_payload(1.0))
+    from kinedyn.control._kernels import COMPUTED_TORQUE, PD_GRAVITY
+
+    src = _codegen._source(c.J, c.G, 0, c.J, c.G, PD_GRAVITY, False)
+    for name in ("control", "_advance", "_run", "_record", "_kinetic"):
+        assert f"@kernel(refcount=False)\ndef {name}(" in src
+    # the law's gravity leaves cos q, sin q for the plant's ABA at the same q
+    assert src.count("aba_reusing(J, G,") == 2 and "gravity_sharing(Jc, Gc, q, 0, tau" in src
+    src = _codegen._source(c.J, c.G, 0, heavy.J, heavy.G, PD_GRAVITY, False)
+    assert "@kernel(refcount=False)\ndef _advance(" in src
+    assert "def _run(" not in src.split("# --- generated")[1]  # the energies stay the layer's
+    for ctrl, clamp in ((PD_GRAVITY, True), (COMPUTED_TORQUE, False)):
+        assert "refcount=False" not in _codegen._source(c.J, c.G, 0, c.J, c.G, ctrl, clamp)
+
+
+def test_codegen_cache_writes_once(tmp_path, monkeypatch):
+    monkeypatch.setenv("KINEDYN_CACHE_DIR", str(tmp_path))
+    src = "X = 1\n"
+    m = _codegen.load(src)
+    path = m.__file__
+    assert path.startswith(str(tmp_path)) and m.X == 1 and _codegen.load(src) is m
+    stamp = os.stat(path).st_mtime_ns
+    monkeypatch.setattr(_codegen, "_modules", {})  # a new process: the file is there
+    assert _codegen.load(src).X == 1 and os.stat(path).st_mtime_ns == stamp
+    sys.modules.pop(m.__name__, None)
+
+
+def test_codegen_errors(tmp_path, monkeypatch):
+    ctl = LAWS["pd-gravity"](ARM, np.array([0.5, -0.4]))
+    t = np.linspace(0, 0.1, 3)
+    with pytest.raises(kd.ArgumentError, match="stack"):
+        simulate([ARM, ARM.with_payload(0.5)], np.zeros((2, 2)), np.zeros(2), t, ctl,
+                 method="rk4", codegen=True)
+    with pytest.raises(kd.ArgumentError, match="compiled loop"):
+        simulate(ARM, np.zeros(2), np.zeros(2), t, ctl, codegen=True)  # adaptive
+    with pytest.raises(kd.ArgumentError, match="compiled loop"):
+        simulate(ARM, np.zeros(2), np.zeros(2), t, ctl, tau=lambda tt: np.zeros(2),
+                 method="rk4", codegen=True)
+    blocked = tmp_path / "file"
+    blocked.write_text("not a directory")
+    monkeypatch.setenv("KINEDYN_CACHE_DIR", str(blocked))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocked))
+    monkeypatch.setattr(_codegen.tempfile, "gettempdir", lambda: str(blocked))
+    with pytest.raises(kd.KinedynError, match="KINEDYN_CACHE_DIR"):
+        _codegen.cache_dir()
+
+
+def _body(x):
+    return x[0] + 1.0
+
+
+def test_refcount_option_falls_back_when_numba_lacks_it(monkeypatch):
+    from kinedyn.kernels import _jit
+
+    body = _body
+    with_option = _jit.kernel(refcount=False)(body)
+    assert with_option.targetoptions.get("_nrt") is False
+    monkeypatch.setattr(_jit, "counts_references", lambda: False)
+    without = _jit.kernel(refcount=False)(body)
+    assert "_nrt" not in without.targetoptions
+    assert with_option(np.ones(1)) == without(np.ones(1)) == 2.0
