@@ -221,7 +221,10 @@ def test_codegen_drops_reference_counting_only_where_nothing_allocates():
     for name in ("control", "_advance", "_run", "_record", "_kinetic"):
         assert f"@kernel(refcount=False)\ndef {name}(" in src
     # the law's gravity leaves cos q, sin q for the plant's ABA at the same q
-    assert src.count("aba_reusing(J, G,") == 2 and "gravity_sharing(Jc, Gc, q, 0, tau" in src
+    for call in ("st = aba_reusing(J, G, qa, va, tau, flags, Kv[j], R[6:8])",
+                 "return aba_reusing(J, G, q, qd, tau, flags, qdd, R[6:8])",
+                 "gravity_sharing(Jc, Gc, q, 0, tau, R[6:8])"):
+        assert call in src
     src = _codegen._source(c.J, c.G, 0, heavy.J, heavy.G, PD_GRAVITY, False)
     assert "@kernel(refcount=False)\ndef _advance(" in src
     assert "def _run(" not in src.split("# --- generated")[1]  # the energies stay the layer's

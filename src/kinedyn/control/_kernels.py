@@ -88,16 +88,16 @@ def _reference(breaks, coeffs, t, q, qd, R):
 def _law_pd(with_gravity, Jc, Gc, q, qd, Kp, Kd, R, tau):
     if with_gravity:
         gravity(Jc, Gc, q, 0, tau)
-    _matvec_add(Kp, R[3], tau, 1.0)
-    _matvec_add(Kd, qd, tau, -1.0)
+    _gain_add(Kp, R[3], tau, 1.0)
+    _gain_add(Kd, qd, tau, -1.0)
 
 
 @njit
 def _law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau):
     # The outer loop's acceleration, kept in row 2 (the reference's qdd is not needed
     # again this step).
-    _matvec_add(Kd, R[4], R[2], 1.0)
-    _matvec_add(Kp, R[3], R[2], 1.0)
+    _gain_add(Kd, R[4], R[2], 1.0)
+    _gain_add(Kp, R[3], R[2], 1.0)
     rnea(Jc, Gc, q, qd, R[2], 0, tau)
 
 
@@ -106,20 +106,20 @@ def _law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau):
     rnea(Jc, Gc, q, qd, R[2], 0, tau)
     coriolis(Jc, Gc, q, qd, 0, Cm)
     _matvec_add(Cm, R[4], tau, 1.0)  # C (qd_r - qd)
-    _matvec_add(Kp, R[3], tau, 1.0)
-    _matvec_add(Kd, R[4], tau, 1.0)
+    _gain_add(Kp, R[3], tau, 1.0)
+    _gain_add(Kd, R[4], tau, 1.0)
 
 
 @njit
 def _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd):
     n = q.shape[0]
-    _matvec_add(Kp, R[3], R[1], 1.0)  # v_r
-    _matvec_add(Kp, R[4], R[2], 1.0)  # a_r
+    _gain_add(Kp, R[3], R[1], 1.0)  # v_r
+    _gain_add(Kp, R[4], R[2], 1.0)  # a_r
     for i in range(n):
         R[5, i] = qd[i] - R[1, i]
     regressor(Jc, Gc, q, qd, R[2], R[1], SLOTINE, Y)
     _matvec_add(Y, z, tau, 1.0)
-    _matvec_add(Kd, R[5], tau, -1.0)
+    _gain_add(Kd, R[5], tau, -1.0)
     for j in range(z.shape[0]):
         acc = 0.0
         for i in range(n):
@@ -165,6 +165,28 @@ def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_
         else:
             _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd)
     _saturate(tau, tau_max, tau_ff)
+
+
+@njit
+def _gain_add(K, x, y, s):
+    """``y += s K x`` for a gain ``K``: ``(n, n)``, or ``(1, n)`` holding a diagonal (one
+    product a joint instead of ``n``; the same bits, as the zeros add nothing)."""
+    if K.shape[0] == 1 and x.shape[0] != 1:
+        for i in range(x.shape[0]):
+            y[i] += s * (K[0, i] * x[i])
+    else:
+        _matvec_add(K, x, y, s)
+
+
+@njit
+def _gain_quad(K, x):
+    """``x^T K x`` for a gain as :func:`_gain_add` takes it."""
+    if K.shape[0] == 1 and x.shape[0] != 1:
+        acc = 0.0
+        for i in range(x.shape[0]):
+            acc += x[i] * K[0, i] * x[i]
+        return acc
+    return _quad(K, x)
 
 
 @njit
@@ -261,11 +283,11 @@ def _lyapunov(ctrl, J, G, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, out):
     holds the reference and the errors of the last :func:`control` call at this state."""
     n = q.shape[0]
     if ctrl == PD or ctrl == PD_GRAVITY:
-        V = _kinetic(J, G, q, qd, W) + 0.5 * _quad(Kp, R[3])
+        V = _kinetic(J, G, q, qd, W) + 0.5 * _gain_quad(Kp, R[3])
         if ctrl == PD:
             V += _potential(J, G, q, W) - v0
         out[0] = V
-        out[1] = -_quad(Kd, qd)
+        out[1] = -_gain_quad(Kd, qd)
     elif ctrl == COMPUTED_TORQUE:
         for i in range(n):
             x[i] = R[3, i]
@@ -276,14 +298,14 @@ def _lyapunov(ctrl, J, G, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, out):
             acc += x[i] * x[i]
         out[1] = -acc
     elif ctrl == PD_PLUS:
-        out[0] = _kinetic(J, G, q, R[4], W) + 0.5 * _quad(Kp, R[3])
-        out[1] = -_quad(Kd, R[4])
+        out[0] = _kinetic(J, G, q, R[4], W) + 0.5 * _gain_quad(Kp, R[3])
+        out[1] = -_gain_quad(Kd, R[4])
     elif ctrl == SLOTINE_LI:
         # 1/2 s^T M s + 1/2 (z - theta)^T Gamma^-1 (z - theta)
         for j in range(z.shape[0]):
             ys[j] = z[j] - theta[j]
         out[0] = _kinetic(J, G, q, R[5], W) + 0.5 * _quad(P, ys)
-        out[1] = -_quad(Kd, R[5])
+        out[1] = -_gain_quad(Kd, R[5])
     else:
         out[0] = np.nan
         out[1] = np.nan

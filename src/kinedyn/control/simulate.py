@@ -303,7 +303,11 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
         x.setflags(write=False)
         return x
 
-    args = (c(Kp), c(Kd), c(P), float(v0), c(Gam), c(theta), ro(ref.breaks), ro(ref.coeffs),
+    def gain(K):  # a diagonal gain as its diagonal, (1, n) (kinedyn.control._kernels._gain_add)
+        K = np.asarray(K, dtype=float)
+        return c(K.diagonal()[None, :]) if np.array_equal(K, np.diag(K.diagonal())) else c(K)
+
+    args = (gain(Kp), gain(Kd), c(P), float(v0), c(Gam), c(theta), ro(ref.breaks), ro(ref.coeffs),
             c(tau_ff), c(tmax), c(lower), c(upper), LIMITS.index(joint_limits))
     tc = c(t)
     loop = K.simulate_rows
