@@ -278,3 +278,22 @@ def test_refcount_option_falls_back_when_numba_lacks_it(monkeypatch):
     without = _jit.kernel(refcount=False)(body)
     assert "_nrt" not in without.targetoptions
     assert with_option(np.ones(1)) == without(np.ones(1)) == 2.0
+
+
+def test_cli_simulate_codegen(capsys):
+    import json
+
+    from kinedyn import cli
+
+    runs = []
+    for extra in ([], ["--codegen"]):
+        assert cli.main(["simulate", "planar2r", "--to", "0.8", "-0.4", "--duration", "2",
+                         "--json", *extra]) == 0
+        runs.append(json.loads(capsys.readouterr().out))
+    generic, generated = runs
+    assert generated["codegen"] and not generic["codegen"] and generated["success"]
+    np.testing.assert_allclose(generated["q_final"], generic["q_final"], atol=1e-12)
+    assert generated["V_max_increase"] <= 1e-9
+    assert cli.main(["simulate", "planar2r", "--to", "0.8", "-0.4", "--duration", "0.2",
+                     "--codegen"]) == 0
+    assert "code generated for this robot" in capsys.readouterr().out
