@@ -120,6 +120,7 @@ def _stages(tape: Tape, F, i, trig: str = "compute"):
     ``share`` them in row 0 and 1 of the argument ``cs``; or ``reuse`` them from there."""
     R0, p0, a, prismatic, _ = F[i]
     q = tape.input(f"q[{i}]")
+    about = None  # (k, cos, sin) of a rotation about coordinate axis k
     if prismatic:
         E = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         t = [mul(ak, q) for ak in a]
@@ -137,6 +138,7 @@ def _stages(tape: Tape, F, i, trig: str = "compute"):
             k = axis[0]
             j, l = (k + 1) % 3, (k + 2) % 3
             sk = s if a[k] > 0 else neg(s)
+            about = (k, c, sk)
             E = [[0.0] * 3 for _ in range(3)]
             E[k][k] = 1.0
             E[j][j], E[l][l] = c, c
@@ -149,13 +151,13 @@ def _stages(tape: Tape, F, i, trig: str = "compute"):
             E = [[add(E[rr][cc], sa[rr][cc]) for cc in range(3)] for rr in range(3)]
         t = [0.0, 0.0, 0.0]
         S = [0.0, 0.0, 0.0] + a
-    return [(R0, p0), (E, t)], [float(x) for x in S]
+    return [(R0, p0, None), (E, t, about)], [float(x) for x in S]
 
 
 def _motion_in(stages, m):
     """Parent motion ``(v, w)`` in child coordinates (``Xup m``)."""
     v, w = m[:3], m[3:]
-    for R, p in stages:
+    for R, p, _ in stages:
         v, w = _mtv(R, _vadd(v, _cross(w, p))), _mtv(R, w)
     return v + w
 
@@ -163,20 +165,43 @@ def _motion_in(stages, m):
 def _force_out(stages, f):
     """Child force ``(f, n)`` in parent coordinates (``Xup^T f``)."""
     fl, fn = f[:3], f[3:]
-    for R, p in reversed(stages):
+    for R, p, _ in reversed(stages):
         fl = _mv(R, fl)
         fn = _vadd(_mv(R, fn), _cross(p, fl))
     return fl + fn
+
+
+def _rotate_sym(M, about):
+    """``E M E^T`` for a symmetric ``M`` and the rotation ``E`` by ``(c, s)`` about the
+    coordinate axis ``k``, by the double angle (``cos 2q = c^2 - s^2``, ``sin 2q = 2 c s``):
+    18 operations instead of 27."""
+    k, c, s = about
+    j, l = (k + 1) % 3, (k + 2) % 3
+    C2, S2 = sub(mul(c, c), mul(s, s)), mul(2.0, mul(c, s))
+    total = add(M[j][j], M[l][l])
+    d = mul(0.5, sub(M[j][j], M[l][l]))
+    Mjj = sub(add(mul(0.5, total), mul(d, C2)), mul(M[j][l], S2))
+    out = [[None] * 3 for _ in range(3)]
+    out[j][j] = Mjj
+    out[l][l] = sub(total, Mjj)
+    out[j][l] = out[l][j] = add(mul(d, S2), mul(M[j][l], C2))
+    out[j][k] = out[k][j] = sub(mul(c, M[j][k]), mul(s, M[l][k]))
+    out[l][k] = out[k][l] = add(mul(s, M[j][k]), mul(c, M[l][k]))
+    out[k][k] = M[k][k]
+    return out
 
 
 def _inertia_out(stages, I):
     """A child's symmetric 6x6 (articulated) inertia in parent coordinates
     (``Xup^T I Xup``), as blocks ``[[A, B], [B^T, C]]``."""
     A, B, C = I
-    for R, p in reversed(stages):
-        RA, RC = _mm(R, A), _mm(R, C)
-        A = _sym(lambda r, c: dot(RA[r], R[c]))
-        C = _sym(lambda r, c: dot(RC[r], R[c]))
+    for R, p, about in reversed(stages):
+        if about is None:
+            RA, RC = _mm(R, A), _mm(R, C)
+            A = _sym(lambda r, c: dot(RA[r], R[c]))
+            C = _sym(lambda r, c: dot(RC[r], R[c]))
+        else:
+            A, C = _rotate_sym(A, about), _rotate_sym(C, about)
         B = _mm(_mm(R, B), _T(R))
         # shift to the parent's origin: v_child = v - [p] w
         P = _skew(p)
@@ -374,7 +399,7 @@ def potential_source(J: np.ndarray, G: np.ndarray, name: str = "potential") -> t
     F = _frames(J)
     for i in range(J.shape[0]):
         st, _ = _stages(tape, F, i)
-        for Rs, ps in st:
+        for Rs, ps, _ in st:
             p = _vadd(p, _mv(R, ps))
             R = _mm(R, Rs)
         m = F[i][4][0]
