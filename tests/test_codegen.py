@@ -8,19 +8,25 @@ import sys
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import PANDA_URDF, erd_urdf
+from pin_oracle import pin_q, reduced_to, to_pinocchio
+from random_robots import random_robot
 
 import kinedyn as kd
 from kinedyn import trajectory as tj
 from kinedyn.compiled import compiled
-from kinedyn.control import (PD, ComputedTorque, PDGravity, PDPlus, SlotineLi, _codegen,
-                             simulate)
+from kinedyn.control import (
+    PD,
+    ComputedTorque,
+    PDGravity,
+    PDPlus,
+    SlotineLi,
+    _codegen,
+    simulate,
+)
 from kinedyn.dynamics import _kernels as DK
 from kinedyn.kernels import NONFINITE
 from kinedyn.kernels.tape import Tape, snap
-
-from conftest import PANDA_URDF, erd_urdf
-from pin_oracle import pin_q, reduced_to, to_pinocchio
-from random_robots import random_robot
 
 ARM = kd.models.planar2r()
 PUMA = kd.models.load("puma560")
@@ -233,15 +239,23 @@ def test_codegen_drops_reference_counting_only_where_nothing_allocates():
 
 
 def test_codegen_cache_writes_once(tmp_path, monkeypatch):
-    monkeypatch.setenv("KINEDYN_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("KINEDYN_CACHE", str(tmp_path))
     src = "X = 1\n"
     m = _codegen.load(src)
     path = m.__file__
-    assert path.startswith(str(tmp_path)) and m.X == 1 and _codegen.load(src) is m
+    assert path.startswith(str(tmp_path / "generated")) and m.X == 1
+    assert _codegen.load(src) is m
     stamp = os.stat(path).st_mtime_ns
-    monkeypatch.setattr(_codegen, "_modules", {})  # a new process: the file is there
+    del sys.modules[m.__name__]  # a new process: the file is there
     assert _codegen.load(src).X == 1 and os.stat(path).st_mtime_ns == stamp
     sys.modules.pop(m.__name__, None)
+    # a module that fails to import is not left half-imported
+    import hashlib
+
+    bad = "X = 1 / 0\n"
+    with pytest.raises(ZeroDivisionError):
+        _codegen.load(bad)
+    assert f"kinedyn_generated_{hashlib.sha256(bad.encode()).hexdigest()[:20]}" not in sys.modules
 
 
 def test_codegen_errors(tmp_path, monkeypatch):
@@ -257,11 +271,13 @@ def test_codegen_errors(tmp_path, monkeypatch):
                  method="rk4", codegen=True)
     blocked = tmp_path / "file"
     blocked.write_text("not a directory")
-    monkeypatch.setenv("KINEDYN_CACHE_DIR", str(blocked))
+    monkeypatch.setenv("KINEDYN_CACHE", str(blocked))
     monkeypatch.setenv("XDG_CACHE_HOME", str(blocked))
-    monkeypatch.setattr(_codegen.tempfile, "gettempdir", lambda: str(blocked))
-    with pytest.raises(kd.KinedynError, match="KINEDYN_CACHE_DIR"):
-        _codegen.cache_dir()
+    from kinedyn import _cache
+
+    monkeypatch.setattr(_cache.tempfile, "gettempdir", lambda: str(blocked))
+    with pytest.raises(kd.KinedynError, match="KINEDYN_CACHE"):
+        _cache.cache_dir("generated")
 
 
 def _body(x):

@@ -15,25 +15,26 @@ stage and the law are compiled without reference counting
 (:func:`kinedyn.kernels._jit.kernel`'s ``refcount=False``): numba's increfs and decrefs of
 the array arguments were a third of a step.
 
-The directory is ``KINEDYN_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/kinedyn`` (or
-``~/.cache/kinedyn``), else one under the system's temporary directory.
+The directory is ``generated`` under kinedyn's cache (:mod:`kinedyn._cache`:
+``$KINEDYN_CACHE``, else the user's cache directory).
 """
 from __future__ import annotations
 
-import hashlib
-import importlib.util
 import inspect
-import os
-import sys
-import tempfile
 import threading
 
+from kinedyn._cache import load_module
 from kinedyn.compiled import C_KIND
-from kinedyn.control._kernels import (COMPUTED_TORQUE, NONE, PD, PD_GRAVITY, PD_PLUS,
-                                      SLOTINE_LI)
-from kinedyn.errors import KinedynError
+from kinedyn.control._kernels import (
+    COMPUTED_TORQUE,
+    NONE,
+    PD,
+    PD_GRAVITY,
+    PD_PLUS,
+    SLOTINE_LI,
+)
 
-__all__ = ["simulate_kernel", "dynamics_kernels", "load", "cache_dir"]
+__all__ = ["simulate_kernel", "dynamics_kernels", "load"]
 
 _IMPORT = "from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, potential, rnea\n"
 _HEADER = """
@@ -80,29 +81,8 @@ def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_
 {law}    _saturate(tau, tau_max, tau_ff)
 
 """
-_modules: dict = {}  # source hash -> module
 _loops: dict = {}  # the robots' numbers -> the module's loop
 _lock = threading.Lock()
-
-
-def cache_dir() -> str:
-    """The first writable of the directories the module docstring lists."""
-    home = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    places = [os.environ.get("KINEDYN_CACHE_DIR"), os.path.join(home, "kinedyn"),
-              os.path.join(tempfile.gettempdir(), f"kinedyn-{os.getuid()}")]
-    for path in places:
-        if not path:
-            continue
-        path = os.path.join(path, "generated")
-        try:
-            os.makedirs(path, exist_ok=True)
-            with tempfile.TemporaryFile(dir=path):
-                pass
-            return path
-        except OSError:
-            continue
-    raise KinedynError("codegen=True needs a writable directory for the generated code: set "
-                       "KINEDYN_CACHE_DIR to one")
 
 
 def _light(source: str, light: bool) -> str:
@@ -115,8 +95,12 @@ def _light(source: str, light: bool) -> str:
 
 def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     from kinedyn.control import _kernels
-    from kinedyn.dynamics._generated import (aba_source, gravity_source, kinetic_source,
-                                             potential_source)
+    from kinedyn.dynamics._generated import (
+        aba_source,
+        gravity_source,
+        kinetic_source,
+        potential_source,
+    )
 
     loop = inspect.getsource(_kernels)
     if loop.count(_IMPORT) != 1:  # the loop changed: keep this module in step
@@ -157,39 +141,20 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
 
 
 def load(src: str):
-    """The module of source ``src``, written to :func:`cache_dir` under a name hashing it
-    (once: a rewrite would change the file's stamp and void numba's cache) and imported
-    (once per process)."""
-    key = hashlib.sha256(src.encode()).hexdigest()[:20]
-    with _lock:
-        if key in _modules:
-            return _modules[key]
-        name = f"kinedyn_generated_{key}"
-        path = os.path.join(cache_dir(), name + ".py")
-        try:
-            with open(path, encoding="utf-8") as f:
-                same = f.read() == src
-        except OSError:
-            same = False
-        if not same:
-            tmp = f"{path}.{os.getpid()}.{threading.get_ident()}.tmp"
-            with open(tmp, "w", encoding="utf-8") as f:
-                f.write(src)
-            os.replace(tmp, path)
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-        _modules[key] = module
-        return module
+    """The module of source ``src`` (written once to the cache, :mod:`kinedyn._cache`)."""
+    return load_module(src, "generated", "kinedyn_generated")
 
 
 def dynamics_kernels(J, G, flags: int = 0):
     """A module with the generated ``aba`` (drive terms of ``flags``), ``gravity``,
     ``kinetic`` and ``potential`` of the robot packed as ``J, G``, each with the layer's
     signature (:mod:`kinedyn.dynamics._generated`)."""
-    from kinedyn.dynamics._generated import (aba_source, gravity_source, kinetic_source,
-                                             potential_source)
+    from kinedyn.dynamics._generated import (
+        aba_source,
+        gravity_source,
+        kinetic_source,
+        potential_source,
+    )
 
     head = _HEADER.format(generic="crba").split("\n", 3)[3]  # the imports, without the title
     return load("from kinedyn.kernels._jit import kernel\n" + head + "\n\n".join(

@@ -465,9 +465,8 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
     advanced; ``t_stop`` gets the time [s] of the step where it stopped (outputs after it
     are left as they were).
     """
-    B, n = q_state.shape
+    n = q_state.shape[1]
     nz = z_state.shape[1]
-    T = t_out.shape[0]
     R_rob = Js.shape[0]
     for b in range(start, stop):
         if status[b] != 0:

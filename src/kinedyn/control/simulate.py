@@ -136,7 +136,7 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
             controller model's gravity as straight-line code with the robot's numbers built
             in (2-5x faster kernels; results agree with the generic loop to rounding, about
             1e-14 relative). It is compiled once per robot and cached on disk (a few
-            seconds the first time; :mod:`kinedyn.control._codegen` says where). For one
+            seconds the first time; :mod:`kinedyn._cache` says where). For one
             robot (not a stack) on the compiled path: a fixed-step method, a built-in
             controller or none, a constant ``tau``.
 

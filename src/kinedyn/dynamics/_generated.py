@@ -19,8 +19,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinedyn.compiled import (C_ARMATURE, C_AXIS, C_DAMPING, C_FRICTION, C_INERTIA, C_KIND,
-                              C_P, C_POINT, C_R, G_GRAVITY, PRISMATIC)
+from kinedyn.compiled import (
+    C_ARMATURE,
+    C_AXIS,
+    C_DAMPING,
+    C_FRICTION,
+    C_INERTIA,
+    C_KIND,
+    C_P,
+    C_POINT,
+    C_R,
+    G_GRAVITY,
+    PRISMATIC,
+)
 from kinedyn.kernels.tape import Tape, Var, add, dot, mul, neg, snap, sub
 
 ARMATURE = 1

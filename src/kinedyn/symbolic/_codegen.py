@@ -10,15 +10,11 @@ and a second process does not compile again.
 from __future__ import annotations
 
 import hashlib
-import importlib.util
-import os
-import sys
-import tempfile
 import types
-from pathlib import Path
 
 import symengine as se
 
+from kinedyn._cache import load_module
 from kinedyn.errors import ModelError
 
 __all__ = ["generate", "load_source", "plan", "christoffel_sums", "cse", "NUMBA_OPS_LIMIT"]
@@ -236,40 +232,12 @@ def generate(n: int, revolute: list, s: list, c: list, q: list, qd: list, blocks
     return "\n".join(lines) + "\n", total
 
 
-def _cache_dir() -> Path:
-    env = os.environ.get("KINEDYN_CACHE")
-    base = Path(env) if env else Path.home() / ".cache" / "kinedyn"
-    d = base / "symbolic"
-    try:
-        d.mkdir(parents=True, exist_ok=True)
-        probe = d / ".probe"
-        probe.write_text("")
-        return d
-    except OSError:
-        d = Path(tempfile.gettempdir()) / f"kinedyn-symbolic-{os.getuid()}"
-        d.mkdir(parents=True, exist_ok=True)
-        return d
-
-
 def load_source(source: str, persist: bool = True):
     """Import ``source`` as a module, from a file named by its hash when ``persist`` (numba's
     on-disk cache needs a file; numpy code is compiled in memory)."""
-    digest = hashlib.sha1(source.encode()).hexdigest()[:20]
-    modname = f"kinedyn_sym_{digest}"
-    if modname in sys.modules:
-        return sys.modules[modname]
-    if not persist:
-        module = types.ModuleType(modname)
-        exec(compile(source, f"<{modname}>", "exec"), module.__dict__)  # noqa: S102 - our own code
-        return module
-    path = _cache_dir() / f"{modname}.py"
-    if not path.exists() or path.read_text() != source:
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(source)
-        os.replace(tmp, path)
-    spec = importlib.util.spec_from_file_location(modname, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[modname] = module
-    spec.loader.exec_module(module)
+    if persist:
+        return load_module(source, "symbolic", "kinedyn_sym")
+    digest = hashlib.sha256(source.encode()).hexdigest()[:20]
+    module = types.ModuleType(f"kinedyn_sym_{digest}")
+    exec(compile(source, f"<{module.__name__}>", "exec"), module.__dict__)  # noqa: S102 - our own code
     return module
-
