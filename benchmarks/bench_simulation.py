@@ -177,6 +177,20 @@ def run(quick: bool = False) -> list[dict]:
     rows.append(row("puma560", f"RK4 Slotine-Li {t_sl[-1]:g} s @1kHz", "out 100 Hz",
                     best_sl * 1e6, "kinedyn Python loop", python_sl * 1e6))
 
+    # The other laws: the loop specialised to each (codegen) against the generic loop.
+    from kinedyn.control import ComputedTorque, PDPlus
+    ref = trajectory.quintic(q0, q_des, 1.0)
+    for name, law in (("computed torque", ComputedTorque(robot, 64.0, 16.0, ref)),
+                      ("PD+", PDPlus(robot, Kp, Kd, ref)), ("Slotine-Li", sl)):
+        times = []
+        for cg in (False, True):
+            best, res = best_of(lambda: simulate(robot, q0, qd0, t_sl, law, method="rk4",
+                                                 substeps=10, codegen=cg))
+            times.append((best, res))
+        np.testing.assert_allclose(times[1][1].q, times[0][1].q, rtol=1e-9, atol=1e-9)
+        rows.append(row("puma560", f"RK4 {name} {t_sl[-1]:g} s @1kHz, codegen", "out 100 Hz",
+                        times[1][0] * 1e6, "kinedyn generic loop", times[0][0] * 1e6))
+
     B = 100 if quick else 1000
     rng = np.random.default_rng(0)
     Q0 = q_des + rng.uniform(-0.5, 0.5, (B, robot.n))

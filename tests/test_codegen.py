@@ -101,6 +101,9 @@ def test_generated_kernels_equal_the_layers(name, rng):
             assert gen.gravity(c.J, c.G, q, 0, a) == 0
             DK.gravity(c.J, c.G, q, 0, b)
             _close(a, b, "gravity")
+            assert gen.rnea(c.J, c.G, q, qd, tau, 0, a) == 0
+            DK.rnea(c.J, c.G, q, qd, tau, 0, b)
+            _close(a, b, "rnea")
             for kflags in (0, DK.ARMATURE):
                 e, f = np.empty(1), np.empty(1)
                 gen.kinetic(c.J, c.G, q, qd, kflags, e)
@@ -133,6 +136,9 @@ def test_generated_aba_against_pinocchio(which, rng):
         g = np.empty(robot.n)
         gen.gravity(c.J, c.G, q, 0, g)
         _close(g, pin.computeGeneralizedGravity(model, data, pin_q(model, q)), "gravity")
+        if flags == 0:  # (Pinocchio's RNEA would add the armature)
+            gen.rnea(c.J, c.G, q, qd, tau, 0, g)
+            _close(g, pin.rnea(model, data, pin_q(model, q), qd, tau), "rnea")
 
 
 def test_generated_aba_reports_what_the_layers_does():
@@ -221,7 +227,7 @@ def test_codegen_puma_batch_euler_limits_and_a_wrong_model():
 def test_codegen_drops_reference_counting_only_where_nothing_allocates():
     c = compiled(ARM)
     heavy = compiled(ARM.with_payload(1.0))
-    from kinedyn.control._kernels import COMPUTED_TORQUE, PD_GRAVITY
+    from kinedyn.control._kernels import COMPUTED_TORQUE, PD_GRAVITY, PD_PLUS, SLOTINE_LI
 
     src = _codegen._source(c.J, c.G, 0, c.J, c.G, PD_GRAVITY, False)
     for name in ("control", "_advance", "_run", "_record", "_kinetic"):
@@ -234,7 +240,10 @@ def test_codegen_drops_reference_counting_only_where_nothing_allocates():
     src = _codegen._source(c.J, c.G, 0, heavy.J, heavy.G, PD_GRAVITY, False)
     assert "@kernel(refcount=False)\ndef _advance(" in src
     assert "def _run(" not in src.split("# --- generated")[1]  # the energies stay the layer's
-    for ctrl, clamp in ((PD_GRAVITY, True), (COMPUTED_TORQUE, False)):
+    src = _codegen._source(c.J, c.G, 0, c.J, c.G, COMPUTED_TORQUE, False)
+    assert "@kernel(refcount=False)\ndef _run(" in src  # on the generated RNEA
+    assert "rnea_sharing(Jc, Gc, q, qd, R[2], 0, tau, R[6:8])" in src
+    for ctrl, clamp in ((PD_GRAVITY, True), (PD_PLUS, False), (SLOTINE_LI, False)):
         assert "refcount=False" not in _codegen._source(c.J, c.G, 0, c.J, c.G, ctrl, clamp)
 
 

@@ -56,14 +56,23 @@ _LAWS = {
     PD_PLUS: "_law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau)",
     SLOTINE_LI: "_law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd)",
 }
-_ALLOCATION_FREE = {NONE, PD, PD_GRAVITY}
+_ALLOCATION_FREE = {NONE, PD, PD_GRAVITY, COMPUTED_TORQUE}
 _STEP = ("_advance",)
-# The call sites that pass the trigonometry from the law's gravity to the plant's ABA.
-_SHARING = (
-    ("_law_pd", "gravity(Jc, Gc, q, 0, tau)", "gravity_sharing(Jc, Gc, q, 0, tau, R[6:8])"),
+# Per law: the function and call of its dynamics at the state's q, the call to the same
+# dynamics generated (by the named function of kinedyn.dynamics._generated, as
+# ``gravity_sharing``, ...) to leave cos q, sin q in R[6:8] for the plant's ABA.
+_SHARING = {
+    PD_GRAVITY: ("_law_pd", "gravity(Jc, Gc, q, 0, tau)",
+                 "gravity_sharing(Jc, Gc, q, 0, tau, R[6:8])", "gravity_source"),
+    COMPUTED_TORQUE: ("_law_computed_torque", "rnea(Jc, Gc, q, qd, R[2], 0, tau)",
+                      "rnea_sharing(Jc, Gc, q, qd, R[2], 0, tau, R[6:8])", "rnea_source"),
+}
+# The plant's ABA calls at the same q, taking them.
+_REUSE = (
     ("_advance", "aba(J, G, qa, va, tau, flags, Kv[j])",
      "aba_reusing(J, G, qa, va, tau, flags, Kv[j], R[6:8])"),
-    ("_deriv", "aba(J, G, q, qd, tau, flags, qdd)", "aba_reusing(J, G, q, qd, tau, flags, qdd, R[6:8])"),
+    ("_deriv", "aba(J, G, q, qd, tau, flags, qdd)",
+     "aba_reusing(J, G, q, qd, tau, flags, qdd, R[6:8])"),
 )
 _RUN = ("_run", "_record", "_deriv", "_lyapunov", "_kinetic", "_potential")
 _NO_CLAMP = """
@@ -95,24 +104,25 @@ def _light(source: str, light: bool) -> str:
 
 def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     from kinedyn.control import _kernels
-    from kinedyn.dynamics._generated import (
-        aba_source,
-        gravity_source,
-        kinetic_source,
-        potential_source,
-    )
+    from kinedyn.dynamics import _generated
+    from kinedyn.dynamics._generated import (aba_source, gravity_source, kinetic_source,
+                                             potential_source, rnea_source)
 
     loop = inspect.getsource(_kernels)
     if loop.count(_IMPORT) != 1:  # the loop changed: keep this module in step
         raise RuntimeError("kinedyn.control._codegen: the loop's import of aba and gravity "
                            "was not found")
     generated = [aba_source(J, G, flags)[0], gravity_source(Jc, Gc)[0]]
-    generic = "coriolis, crba, kinetic, potential, rnea"
+    generic = ["coriolis", "crba", "kinetic", "potential", "rnea"]
     same = J.shape == Jc.shape and bool((J == Jc).all() and (G == Gc).all())
     if same:
         # the energies are the plant's (E) and the controller's (V): one robot, generated
         generated += [kinetic_source(J, G)[0], potential_source(J, G)[0]]
-        generic = "coriolis, crba, rnea"
+        generic.remove("kinetic")
+        generic.remove("potential")
+    if ctrl in (COMPUTED_TORQUE, PD_PLUS):  # the laws' inverse dynamics, of their model
+        generated.append(rnea_source(Jc, Gc)[0])
+        generic.remove("rnea")
     # The hard stops' impulse needs the (allocating) CRBA: with them, reference counting.
     light = ctrl in _ALLOCATION_FREE and not clamp
     law = "" if _LAWS[ctrl] is None else ("    _reference(breaks, coeffs, t, q, qd, R)\n"
@@ -122,12 +132,13 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     # too) when the energies are generated as well.
     names = _STEP + (_RUN if same else ())
     sources = {name: inspect.getsource(getattr(_kernels, name)) for name in names}
-    if ctrl == PD_GRAVITY and (J[:, C_KIND] == Jc[:, C_KIND]).all():
-        # The law's gravity and the plant's ABA are at the same q: one cos and sin each.
-        generated += [aba_source(J, G, flags, "aba_reusing", "reuse")[0],
-                      gravity_source(Jc, Gc, "gravity_sharing", "share")[0]]
-        sources["_law_pd"] = inspect.getsource(_kernels._law_pd)
-        for name, old, new in _SHARING:
+    if ctrl in _SHARING and (J[:, C_KIND] == Jc[:, C_KIND]).all():
+        # The law's dynamics and the plant's ABA are at the same q: one cos and sin each.
+        law_fn, old, new, source_fn = _SHARING[ctrl]
+        shared = getattr(_generated, source_fn)(Jc, Gc, new.split("(")[0], "share")[0]
+        generated += [aba_source(J, G, flags, "aba_reusing", "reuse")[0], shared]
+        sources[law_fn] = inspect.getsource(getattr(_kernels, law_fn))
+        for name, old, new in [(law_fn, old, new), *_REUSE]:
             if name in sources:
                 if sources[name].count(old) != 1:
                     raise RuntimeError(f"kinedyn.control._codegen: {old!r} not in {name}")
@@ -136,7 +147,7 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     tail += [_light(src, light) for src in sources.values()]
     if light:
         tail.append(_NO_CLAMP)
-    return (loop.replace(_IMPORT, "") + _HEADER.format(generic=generic)
+    return (loop.replace(_IMPORT, "") + _HEADER.format(generic=", ".join(generic))
             + "\n\n".join(generated) + "\n" + "\n".join(tail))
 
 
@@ -146,20 +157,15 @@ def load(src: str):
 
 
 def dynamics_kernels(J, G, flags: int = 0):
-    """A module with the generated ``aba`` (drive terms of ``flags``), ``gravity``,
-    ``kinetic`` and ``potential`` of the robot packed as ``J, G``, each with the layer's
-    signature (:mod:`kinedyn.dynamics._generated`)."""
-    from kinedyn.dynamics._generated import (
-        aba_source,
-        gravity_source,
-        kinetic_source,
-        potential_source,
-    )
+    """A module with the generated ``aba`` (drive terms of ``flags``), ``rnea`` (rigid
+    bodies), ``gravity``, ``kinetic`` and ``potential`` of the robot packed as ``J, G``,
+    each with the layer's signature (:mod:`kinedyn.dynamics._generated`)."""
+    from kinedyn.dynamics import _generated as g
 
     head = _HEADER.format(generic="crba").split("\n", 3)[3]  # the imports, without the title
     return load("from kinedyn.kernels._jit import kernel\n" + head + "\n\n".join(
-        [aba_source(J, G, flags)[0], gravity_source(J, G)[0], kinetic_source(J, G)[0],
-         potential_source(J, G)[0]]))
+        [g.aba_source(J, G, flags)[0], g.rnea_source(J, G)[0], g.gravity_source(J, G)[0],
+         g.kinetic_source(J, G)[0], g.potential_source(J, G)[0]]))
 
 
 def simulate_kernel(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool):

@@ -37,7 +37,8 @@ from kinedyn.kernels.tape import Tape, Var, add, dot, mul, neg, snap, sub
 ARMATURE = 1
 FRICTION = 2
 
-__all__ = ["aba_source", "gravity_source", "kinetic_source", "potential_source"]
+__all__ = ["aba_source", "rnea_source", "gravity_source", "kinetic_source",
+           "potential_source"]
 
 
 # --- 3-vectors and 3x3 matrices as lists ------------------------------------------------
@@ -351,6 +352,39 @@ def aba_source(J: np.ndarray, G: np.ndarray, flags: int, name: str = "aba",
         a = _vadd(ai, [mul(s, qdd) for s in S[i]])
     return _function(name, args, "finite(q) and finite(qd) and finite(tau)", tape,
                      tail + ["return 0"])
+
+
+def rnea_source(J: np.ndarray, G: np.ndarray, name: str = "rnea",
+                trig: str = "compute") -> tuple[str, int]:
+    """Source of ``name(J, G, q, qd, qdd, flags, out) -> status``: inverse dynamics ``tau``
+    [N m or N] of the rigid bodies into ``out`` ``(n,)`` (``flags`` is accepted and must be
+    0: the drive terms are not generated), RNEA in link coordinates. ``trig`` as
+    :func:`gravity_source`'s. Returns the source and its arithmetic lines."""
+    tape = Tape()
+    n = J.shape[0]
+    F = _frames(J)
+    X, S, f = [], [], []
+    v = None
+    a = [-float(G[G_GRAVITY + k]) for k in range(3)] + [0.0, 0.0, 0.0]
+    for i in range(n):
+        st, Si = _stages(tape, F, i, trig)
+        X.append(st)
+        S.append(Si)
+        qd, qdd = tape.input(f"qd[{i}]"), tape.input(f"qdd[{i}]")
+        vJ = [mul(x, qd) for x in Si]
+        v = vJ if v is None else _vadd(_motion_in(st, v), vJ)
+        a = _vadd(_vadd(_motion_in(st, a), [mul(x, qdd) for x in Si]), _mcross(v, vJ))
+        I = _rigid(F, i)
+        f.append(_vadd(_imv(I, a), _fcross(v, _imv(I, v))))
+    tail = []
+    for i in range(n - 1, -1, -1):
+        tau = dot(S[i], f[i])
+        tail.append(f"out[{i}] = {_out(tau)}")
+        if i > 0:
+            f[i - 1] = _vadd(f[i - 1], _force_out(X[i], f[i]))
+    args = "J, G, q, qd, qdd, flags, out" + (", cs" if trig != "compute" else "")
+    return _function(name, args, "finite(q) and finite(qd) and finite(qdd)", tape,
+                     tail[::-1] + ["return 0"])
 
 
 def gravity_source(J: np.ndarray, G: np.ndarray, name: str = "gravity",
