@@ -34,7 +34,7 @@ from kinedyn.compiled import G_TOOL_P, G_TOOL_R, CompiledRobot, compiled
 from kinedyn.errors import ArgumentError, ShapeError
 from kinedyn.model import as_robot as _as_robot
 from kinedyn.kernels import NONFINITE
-from kinedyn.kernels.batch import twin
+from kinedyn.kernels.batch import scalar_twin, twin
 
 __all__ = ["numeric", "general", "run_batched", "parallel_rows", "entry", "packed", "as_robot",
            "broadcast"]
@@ -275,11 +275,19 @@ def {name}(robot, {args}{choices}{kwargs}, out=None):
 {frame}    n = c.n
     flags = {flags}
     if out is None and {checks}:
-        res = empty({shape})
+{fast}    return general(SPEC, robot, c, ({args},), flags, out)
+'''
+# The fast path: into a new array; or, for one number, the scalar twin's float (NaN: the
+# kernel failed, and the general path words it).
+_ARRAY = '''        res = empty({shape})
         k = FAST.get(KERNEL) or fast(KERNEL, c.J, c.G, {args}, flags, res)
         if k(c.J, c.G, {args}, flags, res) == 0:
-            return {ret}
-    return general(SPEC, robot, c, ({args},), flags, out)
+            return res
+'''
+_SCALAR = '''        k = FAST.get(SCALAR) or fast(SCALAR, c.J, c.G, {args}, flags)
+        v = k(c.J, c.G, {args}, flags)
+        if v == v:
+            return v
 '''
 
 
@@ -337,12 +345,14 @@ def numeric(kernel, shape: str | Callable[[int], tuple], *, flags: dict | None =
                    + (", link=None" if frames else ""),
             frame=("    if link is not None:\n        c = frame_packed(robot, c, link)\n"
                    if frames else ""),
-            flags=flag_expr, checks=checks, shape="(1,)" if scalar else shape_src,
-            ret="float(res[0])" if scalar else "res")
+            flags=flag_expr, checks=checks,
+            fast=(_SCALAR if scalar else _ARRAY).format(args=", ".join(arrays),
+                                                        shape=shape_src))
         env = {"ND": ND, "F64": F64, "FAST": FAST, "fast": fast, "KERNEL": kernel,
                "SPEC": spec, "SHAPE": shape_fn, "general": general, "packed": packed,
                "frame_packed": frame_packed, "CHOICES": choices, "choice": _choice,
-               "empty": np.empty}
+               "empty": np.empty,
+               "SCALAR": scalar_twin(kernel, len(arrays)) if scalar else None}
         exec(compile(src, f"<kinedyn wrapper {stub.__name__}>", "exec"), env)
         fn = env[stub.__name__]
         fn.__doc__ = stub.__doc__

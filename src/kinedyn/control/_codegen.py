@@ -8,7 +8,8 @@ for the robots at hand (:mod:`kinedyn.dynamics._generated`),
 ``control`` calls the one law, and the loop's source is compiled again with these in
 place, as a module written to a cache directory: numba caches its compiled code beside it,
 so a robot and law compile once per machine. The module's name is a hash of its source,
-which holds the robot's numbers and the loop as this version of kinedyn has it.
+which holds the robot's numbers, the loop as this version of kinedyn has it, and a digest
+of the kernels it calls (numba's cache would not see a change in those).
 
 With a law that allocates nothing (none, PD, PD + gravity, on the generated gravity), the
 stage and the law are compiled without reference counting
@@ -20,6 +21,7 @@ The directory is ``generated`` under kinedyn's cache (:mod:`kinedyn._cache`:
 """
 from __future__ import annotations
 
+import hashlib
 import inspect
 import threading
 
@@ -94,6 +96,25 @@ _loops: dict = {}  # the robots' numbers -> the module's loop
 _lock = threading.Lock()
 
 
+_DEPENDS = ("kinedyn.compiled", "kinedyn.kernels._jit", "kinedyn.kernels.algebra",
+            "kinedyn.kernels.joint", "kinedyn.kernels.passes", "kinedyn.dynamics._kernels",
+            "kinedyn.dynamics._regressor_kernels", "kinedyn.trajectory._pp")
+_digest: list = []
+
+
+def _depends() -> str:
+    """A digest of the sources the generated module calls into: numba's cache of a module
+    does not notice a change in its callees' files, so a changed callee must change the
+    module's name."""
+    if not _digest:
+        import importlib
+        h = hashlib.sha256()
+        for name in _DEPENDS:
+            h.update(inspect.getsource(importlib.import_module(name)).encode())
+        _digest.append(h.hexdigest()[:16])
+    return _digest[0]
+
+
 def _light(source: str, light: bool) -> str:
     """A loop function's source decorated for the specialised module."""
     head, rest = source.split("\n", 1)
@@ -147,7 +168,8 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     tail += [_light(src, light) for src in sources.values()]
     if light:
         tail.append(_NO_CLAMP)
-    return (loop.replace(_IMPORT, "") + _HEADER.format(generic=", ".join(generic))
+    return (loop.replace(_IMPORT, "") + f"\n# calls into kinedyn sources {_depends()}\n"
+            + _HEADER.format(generic=", ".join(generic))
             + "\n\n".join(generated) + "\n" + "\n".join(tail))
 
 
@@ -163,7 +185,8 @@ def dynamics_kernels(J, G, flags: int = 0):
     from kinedyn.dynamics import _generated as g
 
     head = _HEADER.format(generic="crba").split("\n", 3)[3]  # the imports, without the title
-    return load("from kinedyn.kernels._jit import kernel\n" + head + "\n\n".join(
+    return load(f"# calls into kinedyn sources {_depends()}\n"
+                "from kinedyn.kernels._jit import kernel\n" + head + "\n\n".join(
         [g.aba_source(J, G, flags)[0], g.rnea_source(J, G)[0], g.gravity_source(J, G)[0],
          g.kinetic_source(J, G)[0], g.potential_source(J, G)[0]]))
 

@@ -21,9 +21,8 @@ from kinedyn.compiled import C_ARMATURE, C_DAMPING, C_FRICTION, C_INERTIA, G_GRA
 from kinedyn.kernels import NONFINITE
 from kinedyn.kernels._jit import kernel
 from kinedyn.kernels.algebra import (IDENTITY, add6, add10, all_finite, axpy6, cross, dot6,
-                                     idot,
-                                     fcross, force_out, imul, put6, put12, row6,
-                                     row10, row12)
+                                     fcross, force_out, idot, imul, motion_in, put6, put12,
+                                     row6, row10, row12)
 from kinedyn.kernels.joint import joint_local, link_pose, screw_local
 from kinedyn.kernels.passes import (B_I, B_S, B_SD, B_V, L_A, L_V, L_X, NB, NBV, NL,
                                     link_pass, world_motion_pass, world_pass)
@@ -310,17 +309,16 @@ def aba(J, G, q, qd, tau, flags, out):
 
 @kernel
 def kinetic(J, G, q, qd, flags, out):
-    """``out[0] = K = 1/2 sum_i v_i . I_i v_i`` (base coordinates); with ARMATURE plus the
-    rotors' ``1/2 armature_i qd_i^2``."""
+    """``out[0] = K = 1/2 sum_i v_i . I_i v_i``, in link coordinates (each inertia stays in
+    its own link: no transform of it, and no dependence on where the base is); with
+    ARMATURE plus the rotors' ``1/2 armature_i qd_i^2``."""
     if not (finite(q) and finite(qd)):
         return NONFINITE
-    W = np.empty((J.shape[0], NB))
-    world_pass(J, q, W)
     v = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     K = 0.0
     for i in range(J.shape[0]):
-        v = axpy6(qd[i], row6(W, i, B_S), v)
-        K += dot6(v, imul(row10(W, i, B_I), v))
+        v = axpy6(qd[i], screw_local(J, i), motion_in(joint_local(J, i, q[i]), v))
+        K += dot6(v, imul(row10(J, i, C_INERTIA), v))
     out[0] = 0.5 * K
     if flags & ARMATURE:
         Kr = 0.0

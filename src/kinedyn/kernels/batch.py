@@ -1,4 +1,5 @@
-"""One template for the batched twin of every single-configuration kernel.
+"""One template for the batched twin of every single-configuration kernel (and one for
+the scalar twin of a kernel writing one number).
 
 A kernel ``k(J, G, x_1, ..., x_m, flags, out) -> status`` handles one configuration
 (``x_j`` ``(n,)``, status 0 when done). Its twin ``twin(J, G, X_1, ..., X_m, flags, OUT,
@@ -19,11 +20,14 @@ import sys
 import types
 import zlib
 
+import numpy as np
+
 from kinedyn.kernels._jit import kernel as _jit
 
-__all__ = ["twin"]
+__all__ = ["twin", "scalar_twin"]
 
 _TWINS: dict = {}
+_SCALARS: dict = {}
 
 
 def _t1(J, G, a, flags, out, start, stop):
@@ -57,6 +61,26 @@ def _t4(J, G, a, b, c, d, flags, out, start, stop):
 _TEMPLATES = {1: _t1, 2: _t2, 3: _t3, 4: _t4}
 
 
+# The scalar twin of a kernel writing one number: the number itself, NaN when the kernel
+# failed (the general path then words the error). One configuration's energy pays for one
+# array fewer to unbox and for no numpy allocation (a third of the call).
+def _s1(J, G, a, flags):
+    out = np.empty(1)
+    if KERNEL(J, G, a, flags, out) != 0:  # noqa: F821
+        return np.nan
+    return out[0]
+
+
+def _s2(J, G, a, b, flags):
+    out = np.empty(1)
+    if KERNEL(J, G, a, b, flags, out) != 0:  # noqa: F821
+        return np.nan
+    return out[0]
+
+
+_SCALAR_TEMPLATES = {1: _s1, 2: _s2}
+
+
 def _digest(module: str) -> str:
     here = os.path.dirname(__file__)
     files = [getattr(sys.modules[module], "__file__", None) or ""]
@@ -71,18 +95,30 @@ def _digest(module: str) -> str:
     return format(zlib.crc32(stamp.encode()), "08x")
 
 
+def _bind(kernel, template, prefix: str):
+    py_func = kernel.py_func
+    name = (f"{prefix}_{py_func.__module__.replace('.', '_')}_{py_func.__name__}_"
+            f"{_digest(py_func.__module__)}")
+    py = types.FunctionType(template.__code__, {"KERNEL": kernel, "np": np,
+                                                "__name__": __name__}, name)
+    py.__qualname__ = name
+    py.__module__ = __name__
+    return _jit(py, nogil=True, fastmath=False)
+
+
 def twin(kernel, arity: int):
     """The batched twin of ``kernel``, which takes ``arity`` joint arrays (compiled on
     first call, cached on disk)."""
     fn = _TWINS.get(kernel)
     if fn is None:
-        template = _TEMPLATES[arity]
-        py_func = kernel.py_func
-        name = (f"batched_{py_func.__module__.replace('.', '_')}_{py_func.__name__}_"
-                f"{_digest(py_func.__module__)}")
-        py = types.FunctionType(template.__code__, {"KERNEL": kernel, "__name__": __name__},
-                                name)
-        py.__qualname__ = name
-        py.__module__ = __name__
-        fn = _TWINS[kernel] = _jit(py, nogil=True, fastmath=False)
+        fn = _TWINS[kernel] = _bind(kernel, _TEMPLATES[arity], "batched")
+    return fn
+
+
+def scalar_twin(kernel, arity: int):
+    """``twin(J, G, x_1, ..., x_m, flags) -> float`` of a ``kernel`` writing one number
+    (``arity`` joint arrays): that number, or NaN when the kernel's status was not 0."""
+    fn = _SCALARS.get(kernel)
+    if fn is None:
+        fn = _SCALARS[kernel] = _bind(kernel, _SCALAR_TEMPLATES[arity], "scalar")
     return fn
