@@ -74,7 +74,7 @@ def _quad(A, x):
     return acc
 
 
-@njit
+@kernel(inline=True)
 def _reference(breaks, coeffs, t, q, qd, R):
     """The reference ``q_r, qd_r, qdd_r`` at ``t`` into rows 0-2 of ``R``, ``e``, ``ed``
     into rows 3-4."""
@@ -84,7 +84,7 @@ def _reference(breaks, coeffs, t, q, qd, R):
         R[4, i] = R[1, i] - qd[i]
 
 
-@njit
+@kernel(inline=True)
 def _law_pd(with_gravity, Jc, Gc, q, qd, Kp, Kd, R, tau):
     if with_gravity:
         gravity(Jc, Gc, q, 0, tau)
@@ -92,7 +92,7 @@ def _law_pd(with_gravity, Jc, Gc, q, qd, Kp, Kd, R, tau):
     _gain_add(Kd, qd, tau, -1.0)
 
 
-@njit
+@kernel(inline=True)
 def _law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau):
     # The outer loop's acceleration, kept in row 2 (the reference's qdd is not needed
     # again this step).
@@ -101,7 +101,7 @@ def _law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau):
     rnea(Jc, Gc, q, qd, R[2], 0, tau)
 
 
-@njit
+@kernel(inline=True)
 def _law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau):
     rnea(Jc, Gc, q, qd, R[2], 0, tau)
     coriolis(Jc, Gc, q, qd, 0, Cm)
@@ -110,7 +110,7 @@ def _law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau):
     _gain_add(Kd, R[4], tau, 1.0)
 
 
-@njit
+@kernel(inline=True)
 def _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd):
     n = q.shape[0]
     _gain_add(Kp, R[3], R[1], 1.0)  # v_r
@@ -129,7 +129,7 @@ def _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd):
     _matvec_add(Gam, ys, zd, -1.0)
 
 
-@njit
+@kernel(inline=True)
 def _saturate(tau, tau_max, tau_ff):
     for i in range(tau.shape[0]):
         x = tau[i]
@@ -167,7 +167,7 @@ def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_
     _saturate(tau, tau_max, tau_ff)
 
 
-@njit
+@kernel(inline=True)
 def _gain_add(K, x, y, s):
     """``y += s K x`` for a gain ``K``: ``(n, n)``, or ``(1, n)`` holding a diagonal (one
     product a joint instead of ``n``; the same bits, as the zeros add nothing)."""
@@ -178,7 +178,7 @@ def _gain_add(K, x, y, s):
         _matvec_add(K, x, y, s)
 
 
-@njit
+@kernel(inline=True)
 def _gain_quad(K, x):
     """``x^T K x`` for a gain as :func:`_gain_add` takes it."""
     if K.shape[0] == 1 and x.shape[0] != 1:
