@@ -354,6 +354,33 @@ def aba_source(J: np.ndarray, G: np.ndarray, flags: int, name: str = "aba",
                      tail + ["return 0"])
 
 
+def _newton_euler(tape: Tape, J, G, trig: str, moving: bool) -> list[str]:
+    """RNEA on the tape: the output lines ``out[i] = tau_i``. Without ``moving`` the
+    velocities and accelerations are the constant 0 and fold away: gravity alone."""
+    n = J.shape[0]
+    F = _frames(J)
+    X, S, f = [], [], []
+    v = [0.0] * 6
+    a = [-float(G[G_GRAVITY + k]) for k in range(3)] + [0.0, 0.0, 0.0]
+    for i in range(n):
+        st, Si = _stages(tape, F, i, trig)
+        X.append(st)
+        S.append(Si)
+        qd, qdd = ((tape.input(f"qd[{i}]"), tape.input(f"qdd[{i}]")) if moving
+                   else (0.0, 0.0))
+        vJ = [mul(x, qd) for x in Si]
+        v = _vadd(_motion_in(st, v), vJ)
+        a = _vadd(_vadd(_motion_in(st, a), [mul(x, qdd) for x in Si]), _mcross(v, vJ))
+        I = _rigid(F, i)
+        f.append(_vadd(_imv(I, a), _fcross(v, _imv(I, v))))
+    tail = []
+    for i in range(n - 1, -1, -1):
+        tail.append(f"out[{i}] = {_out(dot(S[i], f[i]))}")
+        if i > 0:
+            f[i - 1] = _vadd(f[i - 1], _force_out(X[i], f[i]))
+    return tail[::-1]
+
+
 def rnea_source(J: np.ndarray, G: np.ndarray, name: str = "rnea",
                 trig: str = "compute") -> tuple[str, int]:
     """Source of ``name(J, G, q, qd, qdd, flags, out) -> status``: inverse dynamics ``tau``
@@ -361,30 +388,10 @@ def rnea_source(J: np.ndarray, G: np.ndarray, name: str = "rnea",
     0: the drive terms are not generated), RNEA in link coordinates. ``trig`` as
     :func:`gravity_source`'s. Returns the source and its arithmetic lines."""
     tape = Tape()
-    n = J.shape[0]
-    F = _frames(J)
-    X, S, f = [], [], []
-    v = None
-    a = [-float(G[G_GRAVITY + k]) for k in range(3)] + [0.0, 0.0, 0.0]
-    for i in range(n):
-        st, Si = _stages(tape, F, i, trig)
-        X.append(st)
-        S.append(Si)
-        qd, qdd = tape.input(f"qd[{i}]"), tape.input(f"qdd[{i}]")
-        vJ = [mul(x, qd) for x in Si]
-        v = vJ if v is None else _vadd(_motion_in(st, v), vJ)
-        a = _vadd(_vadd(_motion_in(st, a), [mul(x, qdd) for x in Si]), _mcross(v, vJ))
-        I = _rigid(F, i)
-        f.append(_vadd(_imv(I, a), _fcross(v, _imv(I, v))))
-    tail = []
-    for i in range(n - 1, -1, -1):
-        tau = dot(S[i], f[i])
-        tail.append(f"out[{i}] = {_out(tau)}")
-        if i > 0:
-            f[i - 1] = _vadd(f[i - 1], _force_out(X[i], f[i]))
+    tail = _newton_euler(tape, J, G, trig, moving=True)
     args = "J, G, q, qd, qdd, flags, out" + (", cs" if trig != "compute" else "")
     return _function(name, args, "finite(q) and finite(qd) and finite(qdd)", tape,
-                     tail[::-1] + ["return 0"])
+                     tail + ["return 0"])
 
 
 def gravity_source(J: np.ndarray, G: np.ndarray, name: str = "gravity",
@@ -394,24 +401,9 @@ def gravity_source(J: np.ndarray, G: np.ndarray, name: str = "gravity",
     argument ``cs`` ``(2, n)`` and leaves ``cos q, sin q`` there (for an ABA at the same
     ``q``). Returns the source and its arithmetic lines."""
     tape = Tape()
-    n = J.shape[0]
-    F = _frames(J)
-    X, S, f = [], [], []
-    a = [-float(G[G_GRAVITY + k]) for k in range(3)] + [0.0, 0.0, 0.0]
-    for i in range(n):
-        st, Si = _stages(tape, F, i, trig)
-        X.append(st)
-        S.append(Si)
-        a = _motion_in(st, a)
-        f.append(_imv(_rigid(F, i), a))
-    tail = []
-    for i in range(n - 1, -1, -1):
-        tau = dot(S[i], f[i])
-        tail.append(f"out[{i}] = {_out(tau)}")
-        if i > 0:
-            f[i - 1] = _vadd(f[i - 1], _force_out(X[i], f[i]))
+    tail = _newton_euler(tape, J, G, trig, moving=False)
     args = "J, G, q, flags, out" + (", cs" if trig != "compute" else "")
-    return _function(name, args, "finite(q)", tape, tail[::-1] + ["return 0"])
+    return _function(name, args, "finite(q)", tape, tail + ["return 0"])
 
 
 def kinetic_source(J: np.ndarray, G: np.ndarray, name: str = "kinetic") -> tuple[str, int]:
