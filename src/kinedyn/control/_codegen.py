@@ -11,17 +11,21 @@ so a robot and law compile once per machine. The module's name is a hash of its 
 which holds the robot's numbers, the loop as this version of kinedyn has it, and a digest
 of the kernels it calls (numba's cache would not see a change in those).
 
-With a law that allocates nothing (none, PD, PD + gravity, on the generated gravity), the
-stage and the law are compiled without reference counting
+With a law that allocates nothing (none, PD, PD + gravity and computed torque, on the
+generated gravity and RNEA) and no hard stops, the steps and the law (and the records,
+when the energies are generated) are compiled without reference counting
 (:func:`kinedyn.kernels._jit.kernel`'s ``refcount=False``): numba's increfs and decrefs of
-the array arguments were a third of a step.
+the array arguments were a third of a step. PD + gravity and computed torque share the
+trigonometry of their dynamics with the plant's ABA at the same ``q``.
 
 The directory is ``generated`` under kinedyn's cache (:mod:`kinedyn._cache`:
 ``$KINEDYN_CACHE``, else the user's cache directory).
 """
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib
 import inspect
 import threading
 
@@ -38,17 +42,21 @@ from kinedyn.control._kernels import (
 
 __all__ = ["simulate_kernel", "dynamics_kernels", "load"]
 
-_IMPORT = "from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, potential, rnea\n"
-_HEADER = """
+# The loop's import of the layer's kernels, which the specialised module replaces.
+_LOOP_IMPORT = ("from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, "
+                "potential, rnea\n")
+# What the generated kernels' source needs.
+_IMPORTS = """from math import cos, sin  # noqa: E402
 
-# --- generated for one robot and law by kinedyn.control._codegen -------------------------
-from math import cos, sin  # noqa: E402
-
-from kinedyn.dynamics._kernels import {generic}  # noqa: E402
 from kinedyn.kernels import NONFINITE  # noqa: E402
 from kinedyn.kernels.algebra import all_finite as finite  # noqa: E402
 
 """
+_HEADER = """
+
+# --- generated for one robot and law by kinedyn.control._codegen -------------------------
+from kinedyn.dynamics._kernels import {generic}  # noqa: E402
+""" + _IMPORTS
 # The law each controller code calls (the branches of the loop's ``control``).
 _LAWS = {
     NONE: None,
@@ -99,20 +107,17 @@ _lock = threading.Lock()
 _DEPENDS = ("kinedyn.compiled", "kinedyn.kernels._jit", "kinedyn.kernels.algebra",
             "kinedyn.kernels.joint", "kinedyn.kernels.passes", "kinedyn.dynamics._kernels",
             "kinedyn.dynamics._regressor_kernels", "kinedyn.trajectory._pp")
-_digest: list = []
 
 
+@functools.cache
 def _depends() -> str:
     """A digest of the sources the generated module calls into: numba's cache of a module
     does not notice a change in its callees' files, so a changed callee must change the
     module's name."""
-    if not _digest:
-        import importlib
-        h = hashlib.sha256()
-        for name in _DEPENDS:
-            h.update(inspect.getsource(importlib.import_module(name)).encode())
-        _digest.append(h.hexdigest()[:16])
-    return _digest[0]
+    h = hashlib.sha256()
+    for name in _DEPENDS:
+        h.update(inspect.getsource(importlib.import_module(name)).encode())
+    return h.hexdigest()[:16]
 
 
 def _light(source: str, light: bool) -> str:
@@ -125,24 +130,22 @@ def _light(source: str, light: bool) -> str:
 
 def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     from kinedyn.control import _kernels
-    from kinedyn.dynamics import _generated
-    from kinedyn.dynamics._generated import (aba_source, gravity_source, kinetic_source,
-                                             potential_source, rnea_source)
+    from kinedyn.dynamics import _generated as g
 
     loop = inspect.getsource(_kernels)
-    if loop.count(_IMPORT) != 1:  # the loop changed: keep this module in step
+    if loop.count(_LOOP_IMPORT) != 1:  # the loop changed: keep this module in step
         raise RuntimeError("kinedyn.control._codegen: the loop's import of aba and gravity "
                            "was not found")
-    generated = [aba_source(J, G, flags)[0], gravity_source(Jc, Gc)[0]]
+    generated = [g.aba_source(J, G, flags)[0], g.gravity_source(Jc, Gc)[0]]
     generic = ["coriolis", "crba", "kinetic", "potential", "rnea"]
     same = J.shape == Jc.shape and bool((J == Jc).all() and (G == Gc).all())
     if same:
         # the energies are the plant's (E) and the controller's (V): one robot, generated
-        generated += [kinetic_source(J, G)[0], potential_source(J, G)[0]]
+        generated += [g.kinetic_source(J, G)[0], g.potential_source(J, G)[0]]
         generic.remove("kinetic")
         generic.remove("potential")
     if ctrl in (COMPUTED_TORQUE, PD_PLUS):  # the laws' inverse dynamics, of their model
-        generated.append(rnea_source(Jc, Gc)[0])
+        generated.append(g.rnea_source(Jc, Gc)[0])
         generic.remove("rnea")
     # The hard stops' impulse needs the (allocating) CRBA: with them, reference counting.
     light = ctrl in _ALLOCATION_FREE and not clamp
@@ -156,8 +159,8 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     if ctrl in _SHARING and (J[:, C_KIND] == Jc[:, C_KIND]).all():
         # The law's dynamics and the plant's ABA are at the same q: one cos and sin each.
         law_fn, old, new, source_fn = _SHARING[ctrl]
-        shared = getattr(_generated, source_fn)(Jc, Gc, new.split("(")[0], "share")[0]
-        generated += [aba_source(J, G, flags, "aba_reusing", "reuse")[0], shared]
+        shared = getattr(g, source_fn)(Jc, Gc, new.split("(")[0], "share")[0]
+        generated += [g.aba_source(J, G, flags, "aba_reusing", "reuse")[0], shared]
         sources[law_fn] = inspect.getsource(getattr(_kernels, law_fn))
         for name, old, new in [(law_fn, old, new), *_REUSE]:
             if name in sources:
@@ -168,7 +171,7 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     tail += [_light(src, light) for src in sources.values()]
     if light:
         tail.append(_NO_CLAMP)
-    return (loop.replace(_IMPORT, "") + f"\n# calls into kinedyn sources {_depends()}\n"
+    return (loop.replace(_LOOP_IMPORT, "") + f"\n# calls into kinedyn sources {_depends()}\n"
             + _HEADER.format(generic=", ".join(generic))
             + "\n\n".join(generated) + "\n" + "\n".join(tail))
 
@@ -184,9 +187,8 @@ def dynamics_kernels(J, G, flags: int = 0):
     each with the layer's signature (:mod:`kinedyn.dynamics._generated`)."""
     from kinedyn.dynamics import _generated as g
 
-    head = _HEADER.format(generic="crba").split("\n", 3)[3]  # the imports, without the title
     return load(f"# calls into kinedyn sources {_depends()}\n"
-                "from kinedyn.kernels._jit import kernel\n" + head + "\n\n".join(
+                "from kinedyn.kernels._jit import kernel\n" + _IMPORTS + "\n\n".join(
         [g.aba_source(J, G, flags)[0], g.rnea_source(J, G)[0], g.gravity_source(J, G)[0],
          g.kinetic_source(J, G)[0], g.potential_source(J, G)[0]]))
 

@@ -1,4 +1,5 @@
-"""Dynamics kernels generated for one robot: ABA and gravity as straight-line code.
+"""Dynamics kernels generated for one robot: ABA, RNEA, gravity and the energies as
+straight-line code.
 
 The layer's kernels (:mod:`kinedyn.dynamics._kernels`) read the robot from its packed
 arrays and loop over joints; these are the same algorithms traced once on a
@@ -12,8 +13,9 @@ their own links, and each joint's transform is split into its constant origin an
 rotation about the axis, which is sparse); the layer's ABA runs in base coordinates. They
 agree to rounding (about 1e-15 relative), not bit for bit.
 
-Vectors are ``[linear; angular]``; a transform is a list of stages ``(R, p)``, each the
-pose of the child in the parent.
+Vectors are ``[linear; angular]``; a transform is a list of stages ``(R, p, about)``, each
+the pose of the child in the parent (``about``: the coordinate axis and ``cos, sin`` of a
+rotation about it, else None).
 """
 from __future__ import annotations
 
@@ -32,10 +34,9 @@ from kinedyn.compiled import (
     G_GRAVITY,
     PRISMATIC,
 )
+from kinedyn.dynamics._kernels import ARMATURE, FRICTION
+from kinedyn.kernels.joint import inertia_world
 from kinedyn.kernels.tape import Tape, Var, add, dot, mul, neg, snap, sub
-
-ARMATURE = 1
-FRICTION = 2
 
 __all__ = ["aba_source", "rnea_source", "gravity_source", "kinetic_source",
            "potential_source"]
@@ -108,19 +109,17 @@ def _frames(J):
         # scale of the terms would make the tape carry it)
         p0[np.abs(p0) <= 1e-14 * (1.0 + np.abs(pj).max() + np.abs(r).max()
                                    + np.abs(r_prev).max())] = 0.0
-        m, h0, h1, h2, xx, xy, yy, xz, yz, zz = (float(x) for x in J[i, C_INERTIA:C_INERTIA + 10])
-        h = np.array([h0, h1, h2])
-        Io = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-        # rotational inertia about r: I_o - 2 (h.r) 1 + r h^T + h r^T + m (|r|^2 1 - r r^T)
-        Ir = (Io - 2.0 * (h @ r) * np.eye(3) + np.outer(r, h) + np.outer(h, r)
-              + m * ((r @ r) * np.eye(3) - np.outer(r, r)))
-        hr = h - m * r
+        # the parameters about r: the layer's parallel-axis shift, to a pose at -r
+        shifted = np.array(inertia_world(J, i, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0,
+                                                -r[0], -r[1], -r[2])))
+        m, h = shifted[0], np.array(J[i, C_INERTIA + 1:C_INERTIA + 4], dtype=float)
+        Io = J[i, C_INERTIA + 4:C_INERTIA + 10]
+        hr, Ir = shifted[1:4], shifted[4:10]
         # (and terms that cancel in the shift are 0, not residue at the scale of the terms)
         scale = 1e-14 * (np.abs(Io).max() + m * (r @ r) + np.abs(h).max() * np.abs(r).max())
         Ir[np.abs(Ir) <= scale] = 0.0
         hr[np.abs(hr) <= 1e-14 * (np.abs(h).max() + m * np.abs(r).max())] = 0.0
-        inertia = (m, hr[0], hr[1], hr[2], Ir[0, 0], Ir[0, 1], Ir[1, 1], Ir[0, 2], Ir[1, 2],
-                   Ir[2, 2])
+        inertia = (float(m), *(float(x) for x in hr), *(float(x) for x in Ir))
         out.append((R0.tolist(), p0.tolist(), a.tolist(), prismatic, inertia))
         r_prev = r
     return out
@@ -420,8 +419,8 @@ def kinetic_source(J: np.ndarray, G: np.ndarray, name: str = "kinetic") -> tuple
         v = vJ if v is None else _vadd(_motion_in(st, v), vJ)
         K = add(K, dot(v, _imv(_rigid(F, i), v)))
         Kr = add(Kr, mul(float(J[i, C_ARMATURE]), mul(qd, qd)))
-    tail = [f"out[0] = 0.5 * {_out(K)}", "if flags & 1:", f"    out[0] += 0.5 * {_out(Kr)}",
-            "return 0"]
+    tail = [f"out[0] = 0.5 * {_out(K)}", f"if flags & {ARMATURE}:",
+            f"    out[0] += 0.5 * {_out(Kr)}", "return 0"]
     return _function(name, "J, G, q, qd, flags, out", "finite(q) and finite(qd)", tape, tail)
 
 
