@@ -1,6 +1,6 @@
 """Where a first call's compilation goes: numba's compile events around one workload.
 
-    NUMBA_CACHE_DIR=$(mktemp -d) python benchmarks/compile_events.py [simulate|tour-ik]
+    NUMBA_CACHE_DIR=$(mktemp -d) python benchmarks/compile_events.py [simulate|first-calls|tour-core|tour-ik]
 
 Prints the wall time of the first call and, per compiled function, the time from the start
 to the end of its compilation (inclusive of the callees compiled within it), largest first.
@@ -39,14 +39,30 @@ def main(argv=None) -> int:
         arm = kd.models.planar2r()
         simulate(arm, [0, 0], [0, 0], np.linspace(0, 1, 11),
                  PDGravity(arm, 100.0, 20.0, [0.5, 0.3]), method="rk4")
+    elif which == "first-calls":
+        r = kd.models.load("puma560")
+        q, qd = np.full(r.n, 0.3), np.full(r.n, -0.2)
+        for f in (lambda: kd.fk(r, q), lambda: kd.link_poses(r, q),
+                  lambda: kd.jacobian(r, q), lambda: kd.jacobian_dot_qd(r, q, qd),
+                  lambda: kd.rnea(r, q, qd, qd), lambda: kd.mass_matrix(r, q),
+                  lambda: kd.coriolis_matrix(r, q, qd), lambda: kd.gravity_vector(r, q),
+                  lambda: kd.forward_dynamics(r, q, qd, qd),
+                  lambda: kd.kinetic_energy(r, q, qd), lambda: kd.potential_energy(r, q),
+                  lambda: kd.regressor(r, q, qd, qd)):
+            f()
+    elif which == "tour-core":  # the tour's first five sections (the tour of 0.1.0)
+        from kinedyn import tour
+        for section in tour.SECTIONS[:5]:
+            section()
     elif which == "tour-ik":
         r = kd.models.load("puma560")
         kd.ik_analytic(r, kd.fk(r, np.full(6, 0.3)))
     else:
-        print(f"unknown workload {which!r}: simulate or tour-ik", file=sys.stderr)
+        print(f"unknown workload {which!r}: simulate, first-calls, tour-core or tour-ik",
+              file=sys.stderr)
         return 2
     print(f"{which}: first call {time.perf_counter() - t0:.2f} s")
-    for name, dt in sorted(times.items(), key=lambda kv: -kv[1])[:25]:
+    for name, dt in sorted(times.items(), key=lambda kv: -kv[1])[:40]:
         print(f"{dt:7.2f} s  {name}")
     return 0
 

@@ -313,3 +313,38 @@ def test_concurrent_batches_under_the_workqueue_layer():
                          timeout=600, env=env)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == "ok", out.stdout
+
+
+BATCH_FIRST = r"""
+import numpy as np
+import kinedyn as kd
+r = kd.models.load("planar2r")
+Q = np.full((3, 2), 0.3)
+calls = [kd.fk, kd.link_poses, kd.jacobian, kd.mass_matrix, kd.gravity_vector,
+         kd.potential_energy, kd.potential_energy_regressor, kd.gravity_jacobian,
+         kd.mass_matrix_derivatives, kd.mass_matrix_inverse]
+calls2 = [kd.jacobian_dot_qd, kd.coriolis_matrix, kd.kinetic_energy,
+          kd.kinetic_energy_regressor, kd.mass_matrix_dot]
+calls3 = [kd.rnea, kd.forward_dynamics, kd.regressor, kd.rnea_derivatives,
+          kd.forward_dynamics_derivatives]
+for f in calls:
+    f(r, Q)
+for f in calls2:
+    f(r, Q, Q)
+for f in calls3:
+    f(r, Q, Q, Q)
+print(len(calls + calls2 + calls3))
+"""
+
+
+def test_batched_first_compiles_every_kernel(tmp_path):
+    """The batched twins count no references, yet the kernels they call allocate scratch:
+    compiled first from a twin (an empty cache, a batch before any single call), each
+    kernel must still count its own."""
+    import os
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", BATCH_FIRST], capture_output=True, text=True,
+                         timeout=900, env=env)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.strip() == "20"

@@ -231,20 +231,37 @@ def test_codegen_drops_reference_counting_only_where_nothing_allocates():
 
     src = _codegen._source(c.J, c.G, 0, c.J, c.G, PD_GRAVITY, False)
     for name in ("control", "_advance", "_run", "_record", "_kinetic"):
-        assert f"@kernel(refcount=False)\ndef {name}(" in src
+        assert f"@kernel(refcount=False, internal=True)\ndef {name}(" in src
     # the law's gravity leaves cos q, sin q for the plant's ABA at the same q
     for call in ("st = aba_reusing(J, G, qa, va, tau, flags, Kv[j], R[6:8])",
                  "return aba_reusing(J, G, q, qd, tau, flags, qdd, R[6:8])",
                  "gravity_sharing(Jc, Gc, q, 0, tau, R[6:8])"):
         assert call in src
     src = _codegen._source(c.J, c.G, 0, heavy.J, heavy.G, PD_GRAVITY, False)
-    assert "@kernel(refcount=False)\ndef _advance(" in src
+    assert "@kernel(refcount=False, internal=True)\ndef _advance(" in src
     assert "def _run(" not in src.split("# --- generated")[1]  # the energies stay the layer's
     src = _codegen._source(c.J, c.G, 0, c.J, c.G, COMPUTED_TORQUE, False)
-    assert "@kernel(refcount=False)\ndef _run(" in src  # on the generated RNEA
+    assert "@kernel(refcount=False, internal=True)\ndef _run(" in src  # on the generated RNEA
     assert "rnea_sharing(Jc, Gc, q, qd, R[2], 0, tau, R[6:8])" in src
     for ctrl, clamp in ((PD_GRAVITY, True), (PD_PLUS, False), (SLOTINE_LI, False)):
         assert "refcount=False" not in _codegen._source(c.J, c.G, 0, c.J, c.G, ctrl, clamp)
+
+
+def test_light_codegen_loop_has_no_reference_counts_in_its_machine_code():
+    """What the flags promise, read from the compiled step itself: no NRT_incref or
+    NRT_decref anywhere in a PD + gravity step's LLVM (its callees included)."""
+    arm = kd.models.load("puma560")
+    law = PDGravity(arm, 100.0, 20.0, np.full(6, 0.3))
+    simulate(arm, np.zeros(6), np.zeros(6), np.linspace(0, 0.01, 3), law, method="rk4",
+             codegen=True)
+    c = compiled(arm)
+    from kinedyn.control._kernels import PD_GRAVITY
+
+    mod = _codegen.load(_codegen._source(c.J, c.G, 0, c.J, c.G, PD_GRAVITY, False))
+    (sig,) = mod._advance.signatures
+    ir = mod._advance.inspect_llvm(sig)
+    assert "define" in ir and "aba_reusing" in ir
+    assert "NRT_incref" not in ir and "NRT_decref" not in ir
 
 
 def test_codegen_cache_writes_once(tmp_path, monkeypatch):

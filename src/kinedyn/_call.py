@@ -34,6 +34,7 @@ from kinedyn.compiled import G_TOOL_P, G_TOOL_R, CompiledRobot, compiled
 from kinedyn.errors import ArgumentError, ShapeError
 from kinedyn.model import as_robot as _as_robot
 from kinedyn.kernels import NONFINITE
+from kinedyn.kernels._jit import InternalDispatcher
 from kinedyn.kernels.batch import scalar_twin, twin
 
 __all__ = ["numeric", "general", "run_batched", "parallel_rows", "entry", "packed", "as_robot",
@@ -117,6 +118,8 @@ def entry(kernel, *args) -> Callable:
     key = (kernel, tuple(numba.typeof(a) for a in args))
     fn = _ENTRIES.get(key)
     if fn is None:
+        if isinstance(kernel, InternalDispatcher):  # its own overloads have no entry
+            kernel = kernel.with_entry()
         kernel(*args)
         try:
             fn = kernel.overloads[key[1]].entry_point

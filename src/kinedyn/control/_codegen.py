@@ -86,13 +86,13 @@ _REUSE = (
 )
 _RUN = ("_run", "_record", "_deriv", "_lyapunov", "_kinetic", "_potential")
 _NO_CLAMP = """
-@kernel(refcount=False)
+@kernel(refcount=False, internal=True)
 def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
     pass  # this module is generated for runs without hard stops: never called
 
 """
 _CONTROL = """
-@kernel(refcount={refcount})
+@kernel(refcount={refcount}, internal=True)
 def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
             ys, tau, zd):
     for i in range(q.shape[0]):
@@ -125,7 +125,7 @@ def _light(source: str, light: bool) -> str:
     head, rest = source.split("\n", 1)
     if not head.startswith("@"):
         raise RuntimeError(f"kinedyn.control._codegen: no decorator on {head!r}")
-    return f"@kernel(refcount={not light})\n{rest}\n"
+    return f"@kernel(refcount={not light}, internal=True)\n{rest}\n"
 
 
 def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:

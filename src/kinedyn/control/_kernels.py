@@ -52,7 +52,7 @@ ARMATURE = 1
 NONFINITE = -1000
 
 
-@njit
+@njit(internal=True)
 def _matvec_add(A, x, y, s):
     """``y += s A x`` (``A`` ``(m, n)``)."""
     m, n = A.shape
@@ -63,7 +63,7 @@ def _matvec_add(A, x, y, s):
         y[i] += s * acc
 
 
-@njit
+@njit(internal=True)
 def _quad(A, x):
     """``x^T A x``."""
     n = x.shape[0]
@@ -140,7 +140,7 @@ def _saturate(tau, tau_max, tau_ff):
         tau[i] = x + tau_ff[i]
 
 
-@njit
+@njit(internal=True)
 def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
             ys, tau, zd):
     """The torque of controller ``ctrl`` into ``tau`` (and, for Slotine-Li, the estimate's
@@ -189,7 +189,7 @@ def _gain_quad(K, x):
     return _quad(K, x)
 
 
-@njit
+@njit(internal=True)
 def _finite(x):
     for i in range(x.shape[0]):
         if not np.isfinite(x[i]):
@@ -197,7 +197,7 @@ def _finite(x):
     return True
 
 
-@njit
+@njit(internal=True)
 def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
     """Hard, inelastic stops. A joint past a limit is put back on it. The joints on a stop
     and moving into it (the set ``A``) are stopped by impulses on them alone: the new
@@ -253,7 +253,7 @@ def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
                 m += 1
 
 
-@njit
+@njit(internal=True)
 def _deriv(ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max,
            Cm, R, Y, ys, tau, qdd, zd):
     """``qdd`` (and ``zd``) under the controller's torque ``tau``; 0, ``i + 1`` for a
@@ -265,19 +265,19 @@ def _deriv(ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, Gam, breaks, coeffs, 
     return aba(J, G, q, qd, tau, flags, qdd)
 
 
-@njit
+@njit(internal=True)
 def _kinetic(J, G, q, qd, W):
     kinetic(J, G, q, qd, 0, W[0])
     return W[0, 0]
 
 
-@njit
+@njit(internal=True)
 def _potential(J, G, q, W):
     potential(J, G, q, 0, W[0])
     return W[0, 0]
 
 
-@njit
+@njit(internal=True)
 def _lyapunov(ctrl, J, G, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, out):
     """``V`` and ``Vdot`` (the proof's expression) at the state, into ``out[0:2]``; ``R``
     holds the reference and the errors of the last :func:`control` call at this state."""
@@ -311,7 +311,7 @@ def _lyapunov(ctrl, J, G, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, out):
         out[1] = np.nan
 
 
-@njit
+@njit(internal=True)
 def _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam, theta, breaks,
             coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, qdd, zd, lv, oq, oqd, oqdd, otau,
             oz, oE, oV, oVd):
@@ -336,7 +336,7 @@ def _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam, th
     return st
 
 
-@njit
+@njit(internal=True)
 def _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, Gam, breaks,
              coeffs, tau_ff, tau_max, lower, upper, limit_mode, Cm, Lc, ic, bc, R, Y, ys, tau,
              qa, za, Kq, Kv, Kz):
@@ -415,7 +415,7 @@ def _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, Ga
     return bad, s
 
 
-@njit
+@njit(internal=True)
 def _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, P, v0, Gam,
          theta, breaks, coeffs, tau_ff, tau_max, lower, upper, limit_mode, W, Cm, Lc, ic, bc, R,
          Y, ys, x, lv, tau, qa, za, Kq, Kv, Kz, oq, oqd, oqdd, otau, oz, oE, oV, oVd, status,

@@ -71,7 +71,7 @@ finite = all_finite
 
 # --- small algebra --------------------------------------------------------------------
 
-@kernel
+@kernel(internal=True)
 def sub6(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3], a[4] - b[4], a[5] - b[5])
 
@@ -85,7 +85,7 @@ def put10(W, i, c, x):
 PIVOT_TOL = 16.0 * 2.0 ** -52   # per joint, relative to the diagonal entry
 
 
-@kernel
+@kernel(internal=True)
 def chol_inverse(A, L):
     """``A`` (symmetric ``(n, n)``, read from its upper triangle) replaced by its inverse,
     through the Cholesky factor ``A = L L^T``: ``A^-1 = L^-T L^-1``. ``L`` is ``(n, >= 2n)``
@@ -131,7 +131,7 @@ def chol_inverse(A, L):
     return 0
 
 
-@kernel
+@kernel(internal=True)
 def chol_solve(L, b, x):
     """``x = A^-1 b`` with the Cholesky factor ``A = L L^T`` that :func:`chol_inverse` left
     in ``L[:, 0:n]`` (and the reciprocal pivots in ``L[j, n + j]``): ``L y = b``, then
@@ -164,7 +164,7 @@ D_T = D_R + 6        # T_i
 NW_RNEAD = D_T + 6
 
 
-@kernel
+@kernel(internal=True)
 def rnead_sweep(J, G, qd, qdd, flags, W, dq, dqd):
     """``dtau/dq`` into ``dq`` and ``dtau/dqd`` into ``dqd`` (``(n, n)`` each), with
     ``W[:, 0:NB]`` already holding the world pass at ``q`` (see the module docstring).
@@ -371,7 +371,7 @@ def mass_dot(J, G, q, qd, flags, out):
 
 # --- M^-1 ---------------------------------------------------------------------------------
 
-@kernel
+@kernel(internal=True)
 def mass_upper(J, flags, W, col, out):
     """``M`` from the composite columns ``P_j = I^C_j S_j`` in ``W[:, col:col+6]``
     (``M_ij = S_i . P_j``, ``i <= j``; armature on the diagonal with the ARMATURE flag),

@@ -34,7 +34,7 @@ FRICTION = 2
 finite = all_finite
 
 
-@kernel
+@kernel(internal=True)
 def drive_torque(J, i, qdi, qddi, flags):
     """Joint ``i``'s drive terms: ``armature qdd`` (flag ARMATURE) and
     ``damping qd + friction sign(qd)`` (flag FRICTION)."""

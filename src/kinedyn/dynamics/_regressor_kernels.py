@@ -64,7 +64,7 @@ def _spread(W, i, X, c, f, out):
         out[j, 10 * i + c] = dot6(row6(W, j, Y_S), fB)
 
 
-@kernel
+@kernel(internal=True)
 def _body_columns(W, i, X, v, a, out):
     """The ten columns of ``A(v, a)``, ``f = I a + v x* I v`` per unit parameter, written
     out: with ``beta = a_lin + w x v_lin`` (the origin's classical acceleration),
@@ -90,7 +90,7 @@ def _body_columns(W, i, X, v, a, out):
     _spread(W, i, X, 9, (0.0, 0.0, 0.0, w1 * w2, -w0 * w2, a2), out)               # Izz
 
 
-@kernel
+@kernel(internal=True)
 def _motor_columns(J, qd, qdd, flags, out):
     """Columns after the rigid-body ones: armature (``qdd_i``) with ARMATURE, then viscous
     (``qd_i``) and Coulomb (``sign qd_i``) with FRICTION, one column per joint each."""
@@ -109,7 +109,7 @@ def _motor_columns(J, qd, qdd, flags, out):
             out[j, col + n + j] = 1.0 if qd[j] > 0.0 else (-1.0 if qd[j] < 0.0 else 0.0)
 
 
-@kernel
+@kernel(internal=True)
 def _slotine_pass(J, G, q, qd, qdd, vr, W):
     """The link pass with the reference velocity ``v_r`` and acceleration ``a_r`` beside
     the body velocity ``v``: ``a_r = Xup a_r + S qdd + (v x S) vr``."""

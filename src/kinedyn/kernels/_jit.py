@@ -21,7 +21,7 @@ from numba.core.registry import CPUDispatcher
 # Let LLVM fuse multiply-adds (FMA); no reassociation, no NaN/inf assumptions.
 FM = frozenset({"contract"})
 
-__all__ = ["kernel", "FM"]
+__all__ = ["kernel", "keeps_references", "InternalDispatcher", "FM"]
 
 _fallback: dict = {}  # "cache": the option that works when numba's own locations do not
 
@@ -43,13 +43,46 @@ class LayerDispatcher(CPUDispatcher):
         return super().get_call_template(args, kws)
 
 
+# numba's options for a function with no entry from Python: neither the wrapper that
+# unboxes Python arguments nor the C-callable one is built.
+_NO_ENTRY = ("no_cpython_wrapper", "no_cfunc_wrapper")
+
+
+class InternalDispatcher(LayerDispatcher):
+    """The dispatcher of a kernel called only from compiled code (``kernel(internal=True)``).
+
+    numba builds no entry from Python for it: for a small helper the two wrappers are about
+    a third of its compilation, and the kernel layer is some sixty helpers, each compiled
+    before the first call of any public function. A call from Python (a test, an
+    interactive session) is served by a twin compiled on demand with the entries (not
+    cached on disk, where it would share the kernel's file): the same compiled code,
+    slower to reach the first time.
+    """
+
+    _public = None
+
+    def with_entry(self) -> LayerDispatcher:
+        """The twin with entries from Python (compiled on its first call)."""
+        if self._public is None:
+            opts = {k: v for k, v in self.targetoptions.items() if k not in _NO_ENTRY}
+            self._public = LayerDispatcher(py_func=self.py_func, locals={}, targetoptions=opts)
+        return self._public
+
+    def __call__(self, *args, **kws):
+        return self.with_entry()(*args, **kws)
+
+
 def _njit(f, opts: dict):
     """``numba.njit(**opts)(f)``, with :class:`LayerDispatcher`."""
     if numba.config.DISABLE_JIT:
         return f
-    targetoptions = {k: v for k, v in opts.items() if k != "cache"}
+    targetoptions = {k: v for k, v in opts.items() if k not in ("cache", "internal")}
     targetoptions["nopython"] = True
-    disp = LayerDispatcher(py_func=f, locals={}, targetoptions=targetoptions)
+    cls = LayerDispatcher
+    if opts.get("internal"):
+        targetoptions.update(dict.fromkeys(_NO_ENTRY, True))
+        cls = InternalDispatcher
+    disp = cls(py_func=f, locals={}, targetoptions=targetoptions)
     if opts.get("cache"):
         disp.enable_caching()
     return disp
@@ -75,6 +108,15 @@ def _fallback_cache() -> bool:
     return _fallback["cache"]
 
 
+def keeps_references(disp) -> None:
+    """Make ``disp`` (a kernel) count references wherever it is compiled. numba lets a
+    function compiled within a caller's compilation inherit the caller's ``_nrt`` when it
+    has none of its own, and a kernel that allocates its scratch cannot compile without:
+    the batched twins, which count none, call such kernels."""
+    if counts_references() and isinstance(disp, CPUDispatcher):
+        disp.targetoptions.setdefault("_nrt", True)
+
+
 def counts_references() -> bool:
     """Whether this numba takes the option ``_nrt=False`` (no reference counting), which
     :func:`kernel` passes for ``refcount=False``."""
@@ -84,16 +126,21 @@ def counts_references() -> bool:
 
 
 def kernel(fn=None, *, fastmath: bool = True, nogil: bool = False, inline: bool = False,
-           refcount: bool = True):
+           refcount: bool = True, internal: bool = False):
     """``numba.njit(cache=True)`` with FMA contraction (``fastmath=False``: none), falling
     back as the module docstring says when no cache location is writable.
 
-    ``refcount=False`` compiles the function, and what it calls, without numba's reference
-    counting of arrays (its option ``_nrt=False``, which numba uses for its own hot string
-    helpers; ignored by a numba without it): numba increfs and decrefs every array argument
-    of a function with branches, two atomic operations each, which cost a short kernel
-    more than its arithmetic. Only for code that allocates nothing and calls nothing that
-    does, as the specialised loop of :mod:`kinedyn.control._codegen`.
+    ``refcount=False`` compiles the function without numba's reference counting of arrays
+    (its option ``_nrt=False``, which numba uses for its own hot string helpers; ignored by
+    a numba without it): numba increfs and decrefs every array argument of a function with
+    branches, two atomic operations each, which cost a short kernel more than its
+    arithmetic. Only for a function that allocates nothing itself and whose arrays outlive
+    it (its caller holds them), as the batched twins (:mod:`kinedyn.kernels.batch`) and
+    the specialised loop of :mod:`kinedyn.control._codegen`; each function it calls keeps
+    the options it was compiled with.
+
+    ``internal=True``: the function is called only from compiled code, and numba builds
+    no entry from Python for it (see :class:`InternalDispatcher`).
 
     ``inline=True`` inlines the function into its callers at numba's level, where it is
     typed anew at every call site: only for a few helpers whose inlining LLVM misses (the
@@ -107,6 +154,8 @@ def kernel(fn=None, *, fastmath: bool = True, nogil: bool = False, inline: bool 
                 "error_model": "numpy"}
         if inline:
             opts["inline"] = "always"
+        elif internal:
+            opts["internal"] = True
         if not refcount and counts_references():
             opts["_nrt"] = False
         if _fallback.get("cache") is False:

@@ -19,12 +19,12 @@ ZERO10 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 # --- 3-vectors and poses -------------------------------------------------------------
 
-@kernel
+@kernel(internal=True)
 def cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@kernel(fastmath=False)
+@kernel(fastmath=False, internal=True)
 def compose(A, B):
     """``A @ B`` for poses."""
     return (
@@ -43,7 +43,7 @@ def compose(A, B):
     )
 
 
-@kernel(fastmath=False)
+@kernel(fastmath=False, internal=True)
 def row_pose(row, off_r, off_p):
     """A pose stored as 9 rotation entries at ``off_r`` and 3 position ones at ``off_p``."""
     return (row[off_r], row[off_r + 1], row[off_r + 2], row[off_r + 3], row[off_r + 4],
@@ -51,7 +51,7 @@ def row_pose(row, off_r, off_p):
             row[off_p], row[off_p + 1], row[off_p + 2])
 
 
-@kernel(fastmath=False)
+@kernel(fastmath=False, internal=True)
 def write_pose(X, out):
     """``X`` into the ``(4, 4)`` array ``out``."""
     out[0, 0], out[0, 1], out[0, 2], out[0, 3] = X[0], X[1], X[2], X[9]
@@ -112,7 +112,7 @@ def log_so3_rows(R, out):
 
 # --- spatial vectors -----------------------------------------------------------------
 
-@kernel
+@kernel(internal=True)
 def mcross(v, m):
     """Motion cross product ``v x m`` (Featherstone's ``crm(v) m``)."""
     a0, a1, a2 = cross(v[3], v[4], v[5], m[0], m[1], m[2])
@@ -121,7 +121,7 @@ def mcross(v, m):
     return (a0 + b0, a1 + b1, a2 + b2, c0, c1, c2)
 
 
-@kernel
+@kernel(internal=True)
 def fcross(v, f):
     """Force cross product ``v x* f`` (Featherstone's ``crf(v) f``)."""
     a0, a1, a2 = cross(v[3], v[4], v[5], f[0], f[1], f[2])
@@ -130,7 +130,7 @@ def fcross(v, f):
     return (a0, a1, a2, b0 + c0, b1 + c1, b2 + c2)
 
 
-@kernel
+@kernel(internal=True)
 def imul(I, u):
     """Spatial inertia with parameters ``I`` times motion ``u``:
     ``(m u_lin + u_ang x h, h x u_lin + I_o u_ang)``."""
@@ -144,7 +144,7 @@ def imul(I, u):
             b2 + xz * u[3] + yz * u[4] + zz * u[5])
 
 
-@kernel
+@kernel(internal=True)
 def idot(I, u):
     """The inertia's rate when its body moves with the twist ``u``:
     ``u x* I - I u x``, as 10 parameters (its mass part is zero; it is symmetric).
@@ -174,30 +174,30 @@ def idot(I, u):
             2.0 * a22 - 2.0 * h2 * v2 + vh)
 
 
-@kernel
+@kernel(internal=True)
 def dot6(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
 
 
-@kernel
+@kernel(internal=True)
 def add6(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4], a[5] + b[5])
 
 
-@kernel
+@kernel(internal=True)
 def axpy6(s, x, y):
     """``s x + y`` for 6-tuples."""
     return (s * x[0] + y[0], s * x[1] + y[1], s * x[2] + y[2],
             s * x[3] + y[3], s * x[4] + y[4], s * x[5] + y[5])
 
 
-@kernel
+@kernel(internal=True)
 def add10(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4],
             a[5] + b[5], a[6] + b[6], a[7] + b[7], a[8] + b[8], a[9] + b[9])
 
 
-@kernel
+@kernel(internal=True)
 def motion_in(X, m):
     """A motion vector given in the parent's coordinates, in the child's (Featherstone's
     ``Xup m``); ``X`` is the child's pose in the parent: ``(R^T (m_v + m_w x p), R^T m_w)``."""
@@ -211,7 +211,7 @@ def motion_in(X, m):
             X[2] * m[3] + X[5] * m[4] + X[8] * m[5])
 
 
-@kernel
+@kernel(internal=True)
 def force_out(X, f):
     """A force given in the child's coordinates, in the parent's (Featherstone's
     ``Xup^T f``): ``(R f, R n + p x R f)``."""
@@ -227,30 +227,30 @@ def force_out(X, f):
 
 # --- rows of scratch and packed arrays -----------------------------------------------
 
-@kernel
+@kernel(internal=True)
 def row6(W, i, c):
     return (W[i, c], W[i, c + 1], W[i, c + 2], W[i, c + 3], W[i, c + 4], W[i, c + 5])
 
 
-@kernel
+@kernel(internal=True)
 def row10(W, i, c):
     return (W[i, c], W[i, c + 1], W[i, c + 2], W[i, c + 3], W[i, c + 4], W[i, c + 5],
             W[i, c + 6], W[i, c + 7], W[i, c + 8], W[i, c + 9])
 
 
-@kernel
+@kernel(internal=True)
 def row12(W, i, c):
     return (W[i, c], W[i, c + 1], W[i, c + 2], W[i, c + 3], W[i, c + 4], W[i, c + 5],
             W[i, c + 6], W[i, c + 7], W[i, c + 8], W[i, c + 9], W[i, c + 10], W[i, c + 11])
 
 
-@kernel
+@kernel(internal=True)
 def put6(W, i, c, x):
     W[i, c], W[i, c + 1], W[i, c + 2] = x[0], x[1], x[2]
     W[i, c + 3], W[i, c + 4], W[i, c + 5] = x[3], x[4], x[5]
 
 
-@kernel
+@kernel(internal=True)
 def put12(W, i, c, x):
     for k in range(12):
         W[i, c + k] = x[k]
@@ -258,7 +258,7 @@ def put12(W, i, c, x):
 
 # --- small dense linear algebra --------------------------------------------------------
 
-@kernel(fastmath=False)  # as the numerical IK that solves with it, no FMA contraction
+@kernel(fastmath=False, internal=True)  # as the numerical IK that solves with it, no FMA contraction
 def cholesky_solve(A, b, k):
     """Solve ``A x = b`` in place for s.p.d. ``A[:k, :k]``: ``b[:k]`` becomes ``x``, the
     lower triangle of ``A[:k, :k]`` its Cholesky factor. False (``b`` unsolved) if a pivot

@@ -22,7 +22,7 @@ import zlib
 
 import numpy as np
 
-from kinedyn.kernels._jit import kernel as _jit
+from kinedyn.kernels._jit import kernel as _jit, keeps_references
 
 __all__ = ["twin", "scalar_twin"]
 
@@ -96,6 +96,7 @@ def _digest(module: str) -> str:
 
 
 def _bind(kernel, template, prefix: str):
+    keeps_references(kernel)
     py_func = kernel.py_func
     name = (f"{prefix}_{py_func.__module__.replace('.', '_')}_{py_func.__name__}_"
             f"{_digest(py_func.__module__)}")
@@ -103,7 +104,11 @@ def _bind(kernel, template, prefix: str):
                                                 "__name__": __name__}, name)
     py.__qualname__ = name
     py.__module__ = __name__
-    return _jit(py, nogil=True, fastmath=False)
+    # The twin allocates nothing: its row views need no reference counts (the caller holds
+    # the arrays), and without them a row costs up to half less (the counts are atomic
+    # operations on cache lines that every thread shares). The scalar twin allocates its
+    # one-element output, so it keeps them.
+    return _jit(py, nogil=True, fastmath=False, refcount=prefix == "scalar")
 
 
 def twin(kernel, arity: int):

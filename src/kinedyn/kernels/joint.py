@@ -17,12 +17,12 @@ __all__ = ["REVOLUTE", "PRISMATIC", "is_revolute", "link_pose", "joint_local",
            "screw_local", "screw_world", "axes_world", "inertia_world", "base_frame"]
 
 
-@kernel
+@kernel(internal=True)
 def is_revolute(J, i):
     return J[i, C_KIND] == REVOLUTE
 
 
-@kernel
+@kernel(internal=True)
 def link_pose(J, i, qi, X):
     """``X @ origin_i @ exp([S_i] q_i)``: link ``i``'s pose from its parent's ``X``.
 
@@ -97,14 +97,14 @@ def link_pose(J, i, qi, X):
             p2 + a20 * t0 + a21 * t1 + a22 * t2)
 
 
-@kernel
+@kernel(internal=True)
 def joint_local(J, i, qi):
     """``X_{L(i-1) L(i)}(q_i) = origin_i @ exp([S_i] q_i)`` (Featherstone's ``XJ Xtree``,
     as a pose of the child in the parent)."""
     return link_pose(J, i, qi, IDENTITY)
 
 
-@kernel
+@kernel(internal=True)
 def screw_local(J, i):
     """``S_i`` in link ``i``'s own coordinates (constant)."""
     ax, ay, az = J[i, C_AXIS], J[i, C_AXIS + 1], J[i, C_AXIS + 2]
@@ -114,7 +114,7 @@ def screw_local(J, i):
     return (ax, ay, az, 0.0, 0.0, 0.0)
 
 
-@kernel
+@kernel(internal=True)
 def axes_world(J, i, X):
     """Base-frame axis ``z`` and axis point ``o`` of joint ``i`` whose link pose is ``X``."""
     z0 = X[0] * J[i, C_AXIS] + X[1] * J[i, C_AXIS + 1] + X[2] * J[i, C_AXIS + 2]
@@ -127,7 +127,7 @@ def axes_world(J, i, X):
     return z0, z1, z2, o0, o1, o2
 
 
-@kernel
+@kernel(internal=True)
 def screw_world(J, i, X):
     """``S_i`` in base coordinates, about the base origin; ``X`` is link ``i``'s pose."""
     ax, ay, az = J[i, C_AXIS], J[i, C_AXIS + 1], J[i, C_AXIS + 2]
@@ -145,7 +145,7 @@ def screw_world(J, i, X):
     return (z0, z1, z2, 0.0, 0.0, 0.0)
 
 
-@kernel
+@kernel(internal=True)
 def inertia_world(J, i, X):
     """Link ``i``'s 10 parameters about the base origin in base axes (``X`` its pose).
 
@@ -186,7 +186,7 @@ def inertia_world(J, i, X):
             t20 * r20 + t21 * r21 + t22 * r22 - 2.0 * g2 * p2 - m * p2 * p2 + diag)
 
 
-@kernel
+@kernel(internal=True)
 def base_frame(J):
     """The pose the base-frame dynamics start from: base axes, origin at ``p_ref``, the
     translation of joint 0's origin (link 0's frame origin at ``q = 0``).

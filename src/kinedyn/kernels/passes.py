@@ -37,7 +37,7 @@ B_SD = NB + 6
 NBV = NB + 12  # columns of the world pass with motion
 
 
-@kernel
+@kernel(internal=True)
 def link_pass(J, G, q, qd, qdd, W):
     """Transforms, velocities and accelerations of every link into ``W[:, 0:NL]``."""
     v = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -52,7 +52,7 @@ def link_pass(J, G, q, qd, qdd, W):
         put6(W, i, L_A, a)
 
 
-@kernel
+@kernel(internal=True)
 def world_pass(J, q, W):
     """``S_i`` and the inertia of every link, base axes about ``p_ref``, into
     ``W[:, 0:NB]``."""
@@ -65,7 +65,7 @@ def world_pass(J, q, W):
             W[i, B_I + k] = I[k]
 
 
-@kernel
+@kernel(internal=True)
 def world_motion_pass(J, q, qd, W):
     """:func:`world_pass`, and each body's velocity ``v_i = v_{i-1} + S_i qd_i`` and the
     rate of its screw ``Sdot_i = v_i x S_i`` (base coordinates), into ``W[:, 0:NBV]``."""

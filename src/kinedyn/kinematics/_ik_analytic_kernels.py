@@ -1,6 +1,7 @@
-"""Compiled closed-form inverse kinematics (numba): every solution of one target per call
-(``solve_one``, ``solve_pose``), and ``solve_rows`` over a slice of a batch of targets
-without the GIL, which :func:`kinedyn._call.parallel_rows` shares among threads.
+"""Compiled closed-form inverse kinematics (numba): every solution of one target
+(``solve_one``), and ``solve_rows``, the one entry from Python, over a slice of a batch of
+targets (one target: the slice ``0:1``) without the GIL, which
+:func:`kinedyn._call.parallel_rows` shares among threads.
 
 The joint geometry is :mod:`kinedyn.kernels.joint`'s (``link_pose``, ``axes_world``; poses
 as 12-tuples, the layout of :mod:`kinedyn.compiled`); what is here is the geometry of the
@@ -61,6 +62,7 @@ NGEO = 23        # then the joints' lower limits (n) and upper limits (n)
 F_POSE = 1       # the target is a pose (else, for the 2R, a position)
 F_NEAR = 2       # put each angle at the turn nearest ``near``
 F_LIMITS = 4     # put each angle within the limits by whole turns; drop rows that cannot be
+F_PACK = 8       # solve_rows packs and checks each row from its pose first
 
 ACCEPT_TOL = 1e-9     # [m] (times max(1, size)) and [rad]: a row must reproduce the target
 REACH_TOL = 1e-10     # [m] (times max(1, reach)): this close outside the reach counts as on it
@@ -71,39 +73,39 @@ SINGULAR_TOL = 1e-10  # [-]: sine of the wrist angle below which a row is a cont
 
 # -- 3-vector helpers (tuples) ---------------------------------------------------------------
 
-@kernel
+@kernel(internal=True)
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@kernel
+@kernel(internal=True)
 def _cr(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@kernel
+@kernel(internal=True)
 def _sub(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@kernel
+@kernel(internal=True)
 def _axpy(s, a, b):
     """``s a + b``."""
     return (s * a[0] + b[0], s * a[1] + b[1], s * a[2] + b[2])
 
 
-@kernel
+@kernel(internal=True)
 def _norm(a):
     return sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
-@kernel
+@kernel(internal=True)
 def _vec_angle(a, b):
     """The angle [rad] in ``[0, pi]`` between two vectors (atan2: exact near 0 and pi)."""
     return atan2(_norm(_cr(a, b)), _dot(a, b))
 
 
-@kernel
+@kernel(internal=True)
 def _rotate(k, v, th):
     """``Rot(k, th) v`` for a unit axis ``k``."""
     c, s = cos(th), sin(th)
@@ -115,7 +117,7 @@ def _rotate(k, v, th):
 
 # -- poses (12-tuples) -----------------------------------------------------------------------
 
-@kernel
+@kernel(internal=True)
 def _inv(X):
     """Inverse of a rigid pose."""
     p0, p1, p2 = X[9], X[10], X[11]
@@ -124,7 +126,7 @@ def _inv(X):
             -(X[2] * p0 + X[5] * p1 + X[8] * p2))
 
 
-@kernel
+@kernel(internal=True)
 def _apply(X, v):
     """``X`` applied to the point ``v``."""
     return (X[0] * v[0] + X[1] * v[1] + X[2] * v[2] + X[9],
@@ -132,19 +134,19 @@ def _apply(X, v):
             X[6] * v[0] + X[7] * v[1] + X[8] * v[2] + X[11])
 
 
-@kernel
+@kernel(internal=True)
 def _rot(X, v):
     return (X[0] * v[0] + X[1] * v[1] + X[2] * v[2], X[3] * v[0] + X[4] * v[1] + X[5] * v[2],
             X[6] * v[0] + X[7] * v[1] + X[8] * v[2])
 
 
-@kernel
+@kernel(internal=True)
 def _rot_t(X, v):
     return (X[0] * v[0] + X[3] * v[1] + X[6] * v[2], X[1] * v[0] + X[4] * v[1] + X[7] * v[2],
             X[2] * v[0] + X[5] * v[1] + X[8] * v[2])
 
 
-@kernel
+@kernel(internal=True)
 def _rel_rot(A, B):
     """The rotation part of ``A B^T`` (12-tuple, zero position)."""
     return (A[0] * B[0] + A[1] * B[1] + A[2] * B[2], A[0] * B[3] + A[1] * B[4] + A[2] * B[5],
@@ -155,7 +157,7 @@ def _rel_rot(A, B):
             A[6] * B[6] + A[7] * B[7] + A[8] * B[8], 0.0, 0.0, 0.0)
 
 
-@kernel
+@kernel(internal=True)
 def _angle_of(A, B, k):
     """The angle about the unit axis ``k`` (in A's frame) of ``A^T B = Rot(k, th)``."""
     # M = A^T B; sin from its skew part along k, cos from its trace.
@@ -171,7 +173,7 @@ def _angle_of(A, B, k):
     return atan2(s, 0.5 * (tr - 1.0))
 
 
-@kernel
+@kernel(internal=True)
 def _chain(J, q1, q2, q3, upto):
     """Link pose ``upto`` (0-based) at ``q = (q1, q2, q3, 0, ...)``."""
     X = IDENTITY
@@ -181,13 +183,13 @@ def _chain(J, q1, q2, q3, upto):
     return X
 
 
-@kernel(fastmath=False)
+@kernel(fastmath=False, internal=True)
 def _line(J, i, X):
     z0, z1, z2, o0, o1, o2 = axes_world(J, i, X)
     return (z0, z1, z2), (o0, o1, o2)
 
 
-@kernel
+@kernel(internal=True)
 def _wrap(a):
     """``a`` into ``[-pi, pi)``."""
     if -pi <= a < pi:
@@ -198,7 +200,7 @@ def _wrap(a):
 
 # -- sub-problems ----------------------------------------------------------------------------
 
-@kernel
+@kernel(internal=True)
 def _angle_about(k, u, v):
     """The angle about the unit axis ``k`` that turns ``u`` towards ``v``, and the product of
     the lengths of their parts normal to ``k`` (tiny: the angle is arbitrary)."""
@@ -207,7 +209,7 @@ def _angle_about(k, u, v):
     return atan2(_dot(k, _cr(up, vp)), _dot(up, vp)), _norm(up) * _norm(vp)
 
 
-@kernel
+@kernel(internal=True)
 def _cone(k, u, w, beta, alpha, gamma):
     """``(th0, x, gap)``: ``Rot(k, th) u`` makes the angle ``beta`` with ``w`` at
     ``th = th0 +- x`` (``x`` in ``[0, pi]``); ``gap > 0`` [rad] when no ``th`` does.
@@ -231,7 +233,7 @@ def _cone(k, u, w, beta, alpha, gamma):
     return th0, 2.0 * atan2(sqrt(max(S, 0.0)), sqrt(max(C, 0.0))), 0.0
 
 
-@kernel
+@kernel(internal=True)
 def _dot_turn(k, u, w, h):
     """``(th0, x, gap)``: ``w . Rot(k, th) u = h`` at ``th = th0 +- x``; ``gap > 0`` (in the
     units of ``h``) when ``|h - (k.u)(k.w)|`` exceeds the reachable amplitude."""
@@ -250,7 +252,7 @@ def _dot_turn(k, u, w, h):
     return th0, atan2(sqrt(max((R - C) * (R + C), 0.0)), C), 0.0
 
 
-@kernel
+@kernel(internal=True)
 def _plane(o1, n1, o2, P0):
     """The plane of motion of two parallel axes: unit ``e1``, ``e2`` normal to ``n1`` and the
     link vectors ``a = o2 - o1``, ``b = P0 - o2`` in it ``(ax, ay, bx, by)``."""
@@ -269,7 +271,7 @@ def _plane(o1, n1, o2, P0):
     return e1, e2, _dot(a, e1), _dot(a, e2), _dot(b, e1), _dot(b, e2)
 
 
-@kernel
+@kernel(internal=True)
 def _pair(o1, n1, o2, n2, P0, t, free):
     """The planar triangle: the angles ``(qa, qb)`` of two parallel axes (lines through
     ``o1``, ``o2``, directions ``n1``, ``n2 = +-n1``) that carry ``P0`` to ``t``.
@@ -315,7 +317,7 @@ def _pair(o1, n1, o2, n2, P0, t, free):
 
 # -- rows ------------------------------------------------------------------------------------
 
-@kernel
+@kernel(internal=True)
 def _accept(J, G, T, pose, tol_p, Q, S, m, X, start):
     """Keep row ``m`` (already written) if it reproduces the target and is new: returns the
     new row count. ``X`` is link ``start - 1``'s pose at the row's first ``start`` angles
@@ -346,7 +348,7 @@ def _accept(J, G, T, pose, tol_p, Q, S, m, X, start):
     return m + 1
 
 
-@kernel(fastmath=False)
+@kernel(fastmath=False, internal=True)
 def _put(Q, S, m, q, singular):
     for i in range(len(q)):
         Q[m, i] = q[i]
@@ -355,7 +357,7 @@ def _put(Q, S, m, q, singular):
 
 # -- the structures --------------------------------------------------------------------------
 
-@kernel
+@kernel(internal=True)
 def _planar(J, G, g, T, pose, three, ref, Q, S):
     """Planar 2R (``three`` False: the tip at ``T``'s position) and 3R (pose targets)."""
     tol_p = ACCEPT_TOL * max(1.0, g[G_SCALE])
@@ -392,7 +394,7 @@ def _planar(J, G, g, T, pose, three, ref, Q, S):
     return m, OK, 0.0
 
 
-@kernel
+@kernel(internal=True)
 def _first_joint(J, g, P_t):
     """q1 of a six-axis arm: the plane of axis 2 (which holds the wrist point whatever the
     later joints do) must pass at the offset ``h`` from ``P_t``."""
@@ -406,7 +408,7 @@ def _first_joint(J, g, P_t):
     return th0, x, 0.0
 
 
-@kernel
+@kernel(internal=True)
 def _six(J, G, g, T, kind, ref, Q, S):
     tol_p = ACCEPT_TOL * max(1.0, g[G_SCALE])
     X_t = (T[0], T[1], T[2], T[3], T[4], T[5], T[6], T[7], T[8], T[9], T[10], T[11])
@@ -516,7 +518,7 @@ def _six(J, G, g, T, kind, ref, Q, S):
     return 0, ORIENTATION, 0.0
 
 
-@kernel
+@kernel(internal=True)
 def _free_q6(J, X_B6, X45, p4, o1, n1, o2, o4_0, pref):
     """The UR wrist singularity: axis 4 sits, as q6 turns, on a circle about axis 6 (normal
     to n1); the arc of q6 where its distance from axis 2 is within ``[|l1 - l2|, l1 + l2]``,
@@ -557,7 +559,7 @@ def _free_q6(J, X_B6, X45, p4, o1, n1, o2, o4_0, pref):
     return _wrap(phc + (ad if d >= 0.0 else -ad)), True
 
 
-@kernel
+@kernel(internal=True)
 def _limit_rows(Q, S, m, lo, hi, near, use_near, limits):
     """Each angle of rows ``0..m-1`` by whole turns: to the turn nearest ``near`` (when
     ``use_near``), then into ``[lo, hi]`` where a turn fits; with ``limits`` the rows that no
@@ -588,7 +590,7 @@ def _limit_rows(Q, S, m, lo, hi, near, use_near, limits):
     return kept
 
 
-@kernel(fastmath=False)
+@kernel(fastmath=False, internal=True)
 def solve_one(J, G, g, T, ref, near, flags, Q, S):
     """Every solution of one target row ``T`` (12,): ``(count, kept, status, gap)``, the
     rows ``0..kept-1`` of ``Q`` within the limits (flag ``F_LIMITS``) and at the turn nearest
@@ -615,25 +617,21 @@ def solve_one(J, G, g, T, ref, near, flags, Q, S):
     return m, kept, st, gp
 
 
-@kernel(fastmath=False)
-def solve_pose(J, G, g, X, ref, near, flags, tol, Q, S):
-    """:func:`solve_one` for one pose ``X`` (4, 4), checked here (finite, rigid within
-    ``tol``, last row ``[0, 0, 0, 1]``): ``count = -1`` for a bad one."""
-    T = np.empty((1, 12))
-    if pack_poses(X.reshape(1, 4, 4), T) >= 0 or check_targets(T, 0, tol) >= 0:
-        return -1, 0, 0, 0.0
-    return solve_one(J, G, g, T[0], ref, near, flags, Q, S)
-
-
 @kernel(fastmath=False, nogil=True)
-def solve_rows(J, G, g, T, ref, near, flags, Q, S, out, start, stop):
+def solve_rows(J, G, g, X, T, ref, near, flags, tol, Q, S, out, start, stop):
     """:func:`solve_one` over rows ``start:stop`` of ``T`` (B, 12), without the GIL (the
     rows of a batch are shared among threads, :func:`kinedyn._call.parallel_rows`);
     ``ref`` and ``near`` (1, n) or (B, n); ``out`` (B, 4) float: count, kept, status,
-    gap."""
+    gap. With ``F_PACK`` each row is first packed from the pose ``X[k]`` (B, 4, 4) and
+    checked (finite, rigid within ``tol``, last row ``[0, 0, 0, 1]``): count -1 for a bad
+    one. Without it ``X`` is not read (the rows were packed and checked by the caller)."""
     pr = 1 if ref.shape[0] > 1 else 0
     pn = 1 if near.shape[0] > 1 else 0
     for k in range(start, stop):
+        if flags & F_PACK and (pack_poses(X[k:k + 1], T[k:k + 1]) >= 0
+                               or check_targets(T[k:k + 1], 0, tol) >= 0):
+            out[k, 0], out[k, 1], out[k, 2], out[k, 3] = -1.0, 0.0, 0.0, 0.0
+            continue
         c, kk, s, d = solve_one(J, G, g, T[k], ref[k * pr], near[k * pn], flags, Q[k], S[k])
         out[k, 0], out[k, 1], out[k, 2], out[k, 3] = c, kk, s, d
     return -1

@@ -46,7 +46,7 @@ LAM_MIN = 1e-12  # damping bounds, relative to max diag(J J^T) (the rows are wei
 LAM_MAX = 1e6    # J is dimensionless)
 
 
-@njit
+@kernel(fastmath=False, internal=True)
 def rotation_error(T, X):
     """``log(R_t R^T)`` (3 floats) and its angle [rad], robust at 0 and at a half turn."""
     return log_so3(T[0] * X[0] + T[1] * X[1] + T[2] * X[2],
@@ -60,7 +60,7 @@ def rotation_error(T, X):
                    T[6] * X[6] + T[7] * X[7] + T[8] * X[8])
 
 
-@njit
+@kernel(fastmath=False, internal=True)
 def task_error(T, mode, X, e):
     """Fill ``e`` with the task error; return (position error [m], angle [rad])."""
     e0, e1, e2 = T[9] - X[9], T[10] - X[10], T[11] - X[11]
@@ -76,7 +76,7 @@ def task_error(T, mode, X, e):
     return perr, th
 
 
-@njit
+@kernel(fastmath=False, internal=True)
 def evaluate(J, G, T, mode, w, q, Jw, e):
     """Pose error at ``q`` and the Jacobian, the position rows of both weighted by ``w``
     [1/m] so that the problem is the same for a robot of any size: (position error [m],
@@ -95,7 +95,7 @@ def evaluate(J, G, T, mode, w, q, Jw, e):
     return perr, aerr, 0.5 * E
 
 
-@njit
+@kernel(fastmath=False, internal=True)
 def next_uniform(rng):
     """A uniform float in [0, 1) from the generator state ``rng`` (a (1,) uint64 array),
     by SplitMix64: the kernel's own stream, so numba's global random state (a user's own
@@ -108,7 +108,7 @@ def next_uniform(rng):
     return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@njit
+@kernel(fastmath=False, internal=True)
 def max_diag(Jw, m, n):
     """The largest diagonal entry of ``J J^T`` (rows ``0:m``), at least 1e-300."""
     big = 1e-300
@@ -120,7 +120,7 @@ def max_diag(Jw, m, n):
     return big
 
 
-@njit
+@kernel(fastmath=False, internal=True)
 def lm_step(Jw, e, m, n, lam, free, A, y, dq):
     """The damped least-squares step ``dq = J^T (J J^T + lam I)^-1 e`` into ``dq``, using only
     the columns of the joints with ``free[i] == 1.0`` (the others get ``dq[i] = 0``)."""
@@ -157,7 +157,7 @@ def lm_step(Jw, e, m, n, lam, free, A, y, dq):
     return True
 
 
-@njit
+@kernel(fastmath=False, internal=True)
 def bounded_step(Jw, e, m, n, lam, q, lo, hi, limits, free, A, y, dq):
     """``lm_step`` with the joints that sit on a limit and would be pushed past it held
     fixed (an active set), so that the step slides along the limit instead of being
@@ -180,13 +180,13 @@ def bounded_step(Jw, e, m, n, lam, q, lo, hi, limits, free, A, y, dq):
     return True
 
 
-@njit
+@kernel(fastmath=False, internal=True)
 def wrap_pi(x):
     """``x`` [rad] wrapped into ``[-pi, pi)``."""
     return x - 2.0 * pi * np.floor((x + pi) / (2.0 * pi))
 
 
-@njit
+@kernel(fastmath=False, internal=True)
 def project(J, q, lo, hi, limits):
     """Clamp ``q`` into the limits; wrap revolute joints without limits into [-pi, pi)."""
     for i in range(q.shape[0]):
@@ -199,7 +199,7 @@ def project(J, q, lo, hi, limits):
                 q[i] = hi[i]
 
 
-@njit
+@kernel(fastmath=False, internal=True)
 def random_config(J, lo, hi, q, rng):
     """A uniform sample within the limits (``[-pi, pi]`` or ``[-1, 1]`` m where infinite)."""
     for i in range(q.shape[0]):

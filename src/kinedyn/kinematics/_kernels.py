@@ -17,7 +17,7 @@ from kinedyn.kernels.joint import axes_world, link_pose
 LOCAL = 1
 
 
-@kernel(fastmath=False)
+@kernel(fastmath=False, internal=True)
 def fk_tuple(J, G, q):
     X = IDENTITY
     for i in range(J.shape[0]):
@@ -47,7 +47,7 @@ def link_poses(J, G, q, flags, out):
     return 0
 
 
-@kernel(fastmath=False)
+@kernel(fastmath=False, internal=True)
 def fk_jacobian(J, G, q, Jw):
     """End-effector pose (12-tuple) and world Jacobian ``Jw`` (6, n), rows [v; w].
 

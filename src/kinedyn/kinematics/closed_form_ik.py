@@ -70,6 +70,7 @@ TURN = 2.0 * np.pi
 # Rows per thread of a batch at least: a six-axis target takes a few us (a planar one ~1 us),
 # handing a slice to the thread pool ~20 us.
 MIN_ROWS = 32
+_NO_POSES = np.zeros((1, 4, 4))  # solve_rows's poses, not read without F_PACK
 
 _KINDS = {"planar2r": K.PLANAR2R, "planar3r": K.PLANAR3R, "spherical": K.SPHERICAL,
           "ur": K.UR}
@@ -224,8 +225,8 @@ def _solve(s, T, pose, ref, near, limits):
     else:
         flags |= K.F_NEAR
     out = np.empty((B, 4))
-    parallel_rows(K.solve_rows, (s["J"], s["G"], s["g"], T, ref, near, flags, Q, S, out), B,
-                  min_rows=MIN_ROWS)
+    parallel_rows(K.solve_rows, (s["J"], s["G"], s["g"], _NO_POSES, T, ref, near, flags,
+                                 RIGID_TOL, Q, S, out), B, min_rows=MIN_ROWS)
     return (Q, S, out[:, 0].astype(np.int64), out[:, 1].astype(np.int64),
             out[:, 2].astype(np.int64), out[:, 3])
 
@@ -323,14 +324,18 @@ def ik_analytic(robot, target, *, respect_limits: bool = True, full: bool = Fals
     if (type(target) is np.ndarray and target.shape == (4, 4) and target.dtype == np.float64
             and target.flags.c_contiguous and near is None and type(respect_limits) is bool
             and all_turns is False and full is False):
-        # One pose, the defaults: checked and solved in one compiled call.
-        Q = np.empty((K.KMAX, n))
-        S = np.empty(K.KMAX, dtype=np.bool_)
-        c, k, st, gp = K.solve_pose(s["J"], s["G"], s["g"], target, s["ref0"][0],
-                                    s["ref0"][0], K.F_POSE | (K.F_LIMITS if respect_limits
-                                                              else 0), RIGID_TOL, Q, S)
-        if c > 0 and k > 0:
-            return Q[:k]
+        # One pose, the defaults: packed, checked and solved in one compiled call, the
+        # batch's on one row (a kernel of its own would compile the solvers again).
+        Q = np.empty((1, K.KMAX, n))
+        S = np.empty((1, K.KMAX), dtype=np.bool_)
+        out = np.empty((1, 4))
+        K.solve_rows(s["J"], s["G"], s["g"], target.reshape(1, 4, 4), np.empty((1, 12)),
+                     s["ref0"], s["ref0"], K.F_PACK | K.F_POSE | (K.F_LIMITS if respect_limits
+                                                                   else 0),
+                     RIGID_TOL, Q, S, out, 0, 1)
+        k = int(out[0, 1])
+        if out[0, 0] > 0 and k > 0:
+            return Q[0, :k]
         # Bad pose, unreachable or outside the limits: the general path words it.
     for name, flag in (("respect_limits", respect_limits), ("full", full),
                        ("all_turns", all_turns)):
