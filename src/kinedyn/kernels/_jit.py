@@ -14,7 +14,6 @@ import tempfile
 import warnings
 
 import numba
-from numba import njit
 from numba.core import types as nbtypes
 from numba.core.registry import CPUDispatcher
 

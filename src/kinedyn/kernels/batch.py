@@ -22,7 +22,8 @@ import zlib
 
 import numpy as np
 
-from kinedyn.kernels._jit import kernel as _jit, keeps_references
+from kinedyn.kernels._jit import keeps_references
+from kinedyn.kernels._jit import kernel as _jit
 
 __all__ = ["twin", "scalar_twin"]
 
