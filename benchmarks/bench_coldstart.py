@@ -33,8 +33,9 @@ calls = [
     lambda x, y, z: kd.coriolis_matrix(r, x, y), lambda x, y, z: kd.gravity_vector(r, x),
     lambda x, y, z: kd.forward_dynamics(r, x, y, z),
     lambda x, y, z: kd.kinetic_energy(r, x, y), lambda x, y, z: kd.potential_energy(r, x),
-    lambda x, y, z: kd.regressor(r, x, y, z),
 ]
+if hasattr(kd, "regressor"):  # not in 0.1.0, which is measured without it
+    calls.append(lambda x, y, z: kd.regressor(r, x, y, z))
 t1 = time.perf_counter()
 for f in calls:
     f(q, qd, qdd)

@@ -189,6 +189,48 @@ def _agree(fast, slow):
             np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, err_msg=name)
 
 
+@pytest.mark.parametrize("law, limits", [(law, "ignore") for law in LAWS]
+                         + [("pd-gravity", "clamp"), ("slotine-li", "stop")])
+def test_one_law_loop_equals_the_loop_of_every_law(law, limits, monkeypatch):
+    """The generic simulation runs the loop compiled for its law alone
+    (``_codegen.law_kernel``): it gives what the package's loop of every law gives."""
+    from kinedyn.control import _kernels as CK
+
+    ctl = LAWS[law](ARM, np.array([0.5, -0.4]))
+    t = np.linspace(0.0, 1.5, 31)
+    kw = dict(method="rk4", substeps=10, tau=[0.3, -0.2], joint_limits=limits)
+    one = simulate(ARM, [0.1, 0.2], [0.0, 0.3], t, ctl, **kw)
+    code = 0 if ctl is None else ctl.code
+    assert _codegen.law_kernel(code, limits == "clamp") is not CK.simulate_rows
+    monkeypatch.setattr(_codegen, "law_kernel", lambda ctrl, clamp: CK.simulate_rows)
+    every = simulate(ARM, [0.1, 0.2], [0.0, 0.3], t, ctl, **kw)
+    assert np.array_equal(one.success, every.success) and one.message == every.message
+    for name in FIELDS:
+        a, b = getattr(one, name), getattr(every, name)
+        if a is not None:
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=name)
+
+
+def test_one_law_loop_holds_one_law_and_falls_back_without_a_cache(monkeypatch):
+    import inspect
+
+    from kinedyn.control import _kernels as CK
+    from kinedyn.errors import KinedynError
+
+    loop = _codegen.law_kernel(CK.PD_GRAVITY, False)
+    control = inspect.getsource(sys.modules[loop.py_func.__module__].control)
+    assert "_law_pd(True," in control and "_law_slotine_li" not in control
+    assert "pass  # this module is generated for runs without hard stops" in inspect.getsource(
+        sys.modules[loop.py_func.__module__]._clamp)
+
+    def no_cache(*args):
+        raise KinedynError("kinedyn needs a writable directory")
+
+    monkeypatch.setattr(_codegen, "_loops", {})
+    monkeypatch.setattr(_codegen, "load", no_cache)
+    assert _codegen.law_kernel(CK.PD_GRAVITY, False) is CK.simulate_rows
+
+
 @pytest.mark.parametrize("law", list(LAWS))
 def test_codegen_loop_equals_the_generic_loop(law):
     ctl = LAWS[law](ARM, np.array([0.5, -0.4]))
@@ -247,21 +289,35 @@ def test_codegen_drops_reference_counting_only_where_nothing_allocates():
         assert "refcount=False" not in _codegen._source(c.J, c.G, 0, c.J, c.G, ctrl, clamp)
 
 
-def test_light_codegen_loop_has_no_reference_counts_in_its_machine_code():
-    """What the flags promise, read from the compiled step itself: no NRT_incref or
-    NRT_decref anywhere in a PD + gravity step's LLVM (its callees included)."""
-    arm = kd.models.load("puma560")
-    law = PDGravity(arm, 100.0, 20.0, np.full(6, 0.3))
-    simulate(arm, np.zeros(6), np.zeros(6), np.linspace(0, 0.01, 3), law, method="rk4",
-             codegen=True)
-    c = compiled(arm)
-    from kinedyn.control._kernels import PD_GRAVITY
+LIGHT_LLVM = r"""
+import numpy as np
+import kinedyn as kd
+from kinedyn.compiled import compiled
+from kinedyn.control import PDGravity, _codegen, simulate
+from kinedyn.control._kernels import PD_GRAVITY
+arm = kd.models.load("puma560")
+simulate(arm, np.zeros(6), np.zeros(6), np.linspace(0, 0.01, 3),
+         PDGravity(arm, 100.0, 20.0, np.full(6, 0.3)), method="rk4", codegen=True)
+c = compiled(arm)
+mod = _codegen.load(_codegen._source(c.J, c.G, 0, c.J, c.G, PD_GRAVITY, False))
+(sig,) = mod._advance.signatures  # compiled in this process: the caches are empty
+ir = mod._advance.inspect_llvm(sig)
+print("aba_reusing" in ir, ir.count("NRT_incref"), ir.count("NRT_decref"))
+"""
 
-    mod = _codegen.load(_codegen._source(c.J, c.G, 0, c.J, c.G, PD_GRAVITY, False))
-    (sig,) = mod._advance.signatures
-    ir = mod._advance.inspect_llvm(sig)
-    assert "define" in ir and "aba_reusing" in ir
-    assert "NRT_incref" not in ir and "NRT_decref" not in ir
+
+def test_light_codegen_loop_has_no_reference_counts_in_its_machine_code(tmp_path):
+    """What the flags promise, read from the compiled step itself: no NRT_incref or
+    NRT_decref anywhere in a PD + gravity step's LLVM (its callees included). In a process
+    with empty caches, so that the step is compiled there rather than loaded."""
+    import subprocess
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"),
+               KINEDYN_CACHE=str(tmp_path / "kinedyn"))
+    out = subprocess.run([sys.executable, "-c", LIGHT_LLVM], capture_output=True, text=True,
+                         timeout=900, env=env)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.split() == ["True", "0", "0"]
 
 
 def test_codegen_cache_writes_once(tmp_path, monkeypatch):

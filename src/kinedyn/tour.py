@@ -186,12 +186,13 @@ def _warm_already() -> bool:
     """Whether the two costliest compilations of the tour, the simulation loop and the
     closed-form IK, are in the disk cache for this source: then the cache is warm and a
     helper would only compete for the cores."""
-    from kinedyn.control._kernels import simulate_rows
+    from kinedyn.control._codegen import law_kernel
+    from kinedyn.control._kernels import PD_GRAVITY
     from kinedyn.kinematics._ik_analytic_kernels import solve_rows
 
     try:  # numba's cache index, which is empty when the source's stamp has changed
-        return all(bool(k._cache._cache_file._load_index()) for k in (simulate_rows,
-                                                                       solve_rows))
+        return all(bool(k._cache._cache_file._load_index())
+                   for k in (law_kernel(PD_GRAVITY, False), solve_rows))
     except Exception:  # another numba: assume cold
         return False
 

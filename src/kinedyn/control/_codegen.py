@@ -31,6 +31,7 @@ import threading
 
 from kinedyn._cache import load_module
 from kinedyn.compiled import C_KIND
+from kinedyn.errors import KinedynError
 from kinedyn.control._kernels import (
     COMPUTED_TORQUE,
     NONE,
@@ -40,7 +41,7 @@ from kinedyn.control._kernels import (
     SLOTINE_LI,
 )
 
-__all__ = ["simulate_kernel", "dynamics_kernels", "load"]
+__all__ = ["simulate_kernel", "law_kernel", "dynamics_kernels", "load"]
 
 # The loop's import of the layer's kernels, which the specialised module replaces.
 _LOOP_IMPORT = ("from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, "
@@ -191,6 +192,33 @@ def dynamics_kernels(J, G, flags: int = 0):
                 "from kinedyn.kernels._jit import kernel\n" + _IMPORTS + "\n\n".join(
         [g.aba_source(J, G, flags)[0], g.rnea_source(J, G)[0], g.gravity_source(J, G)[0],
          g.kinetic_source(J, G)[0], g.potential_source(J, G)[0]]))
+
+
+def law_kernel(ctrl: int, clamp: bool):
+    """``simulate_rows`` for the law ``ctrl`` alone, on the layer's kernels (any robot):
+    the generic loop with ``control`` calling that law, and without the hard stops' impulse
+    unless ``clamp``. The loop of every law compiles every law's dynamics (the regressor,
+    the Coriolis matrix, ...) into each of its functions; one law's loop compiles in about
+    half the time. Without a writable cache directory, the package's loop of every law."""
+    key = ("law", ctrl, bool(clamp))
+    with _lock:
+        if key in _loops:
+            return _loops[key]
+    from kinedyn.control import _kernels
+
+    loop = inspect.getsource(_kernels)
+    law = "" if _LAWS[ctrl] is None else ("    _reference(breaks, coeffs, t, q, qd, R)\n"
+                                          f"    {_LAWS[ctrl]}\n")
+    tail = _CONTROL.format(refcount=True, law=law) + ("" if clamp else _NO_CLAMP)
+    try:
+        kernel = load(loop + f"\n# calls into kinedyn sources {_depends()}\n"
+                      "# --- one law, on the layer's kernels (kinedyn.control._codegen) ---\n"
+                      + tail).simulate_rows
+    except KinedynError:
+        kernel = _kernels.simulate_rows
+    with _lock:
+        _loops[key] = kernel
+    return kernel
 
 
 def simulate_kernel(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool):

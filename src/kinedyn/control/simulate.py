@@ -259,7 +259,6 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
                   joint_limits, progress, batch, method, codegen=False):
     from kinedyn._call import parallel_rows
     from kinedyn.compiled import compiled
-    from kinedyn.control import _kernels as K
     from kinedyn.trajectory import constant
 
     n = robots[0].n
@@ -310,11 +309,13 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
     args = (gain(Kp), gain(Kd), c(P), float(v0), c(Gam), c(theta), ro(ref.breaks), ro(ref.coeffs),
             c(tau_ff), c(tmax), c(lower), c(upper), LIMITS.index(joint_limits))
     tc = c(t)
-    loop = K.simulate_rows
-    if codegen:
-        from kinedyn.control._codegen import simulate_kernel
+    from kinedyn.control import _codegen
 
-        loop = simulate_kernel(Js[0], Gs[0], flags, Jc, Gc, ctrl, joint_limits == "clamp")
+    if codegen:
+        loop = _codegen.simulate_kernel(Js[0], Gs[0], flags, Jc, Gc, ctrl,
+                                        joint_limits == "clamp")
+    else:
+        loop = _codegen.law_kernel(ctrl, joint_limits == "clamp")
     # A long run is cut into chunks so that a progress bar can move; the state carries over.
     steps = B * T * nsub
     chunks = 1 if not progress or steps < 20_000 else min(100, T - 1)
