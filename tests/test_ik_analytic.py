@@ -783,3 +783,35 @@ def test_bad_options_are_reported_before_the_target():
         kd.ik_analytic(robot, X, near="zeros")
     with pytest.raises(kd.ShapeError, match="near"):
         kd.ik_analytic(robot, X, near=[True] * 6)
+
+
+@pytest.mark.parametrize("name", ["puma560", "ur5"])
+def test_one_pose_fast_path_equals_the_general_path(name):
+    """One pose with the defaults runs the batch's kernel on one row, packing and checking
+    the pose there (flag F_PACK): the same rows, bit for bit, as the general path, and the
+    same errors for a bad pose."""
+    robot = kd.models.load(name)
+    rng = np.random.default_rng(7)
+    lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
+    for q in rng.uniform(lo, hi, (20, robot.n)):
+        X = kd.fk(robot, q)
+        for limits in (False, True):
+            try:
+                fast = ik_analytic(robot, X, respect_limits=limits)
+            except kd.KinedynError as exc:
+                with pytest.raises(type(exc)):
+                    ik_analytic(robot, X.tolist(), respect_limits=limits)
+                continue
+            slow = ik_analytic(robot, X.tolist(), respect_limits=limits)  # a list: general
+            np.testing.assert_array_equal(fast, slow)
+    X = kd.fk(robot, np.zeros(robot.n))
+    bad_rotation, nan, bad_row = X.copy(), X.copy(), X.copy()
+    bad_rotation[:3, :3] *= 1.01
+    nan[0, 3] = np.nan
+    bad_row[3, 0] = 0.5
+    for B in (bad_rotation, nan, bad_row):
+        with pytest.raises(kd.ShapeError) as fast_err:
+            ik_analytic(robot, B)
+        with pytest.raises(kd.ShapeError) as slow_err:
+            ik_analytic(robot, B.tolist())
+        assert str(fast_err.value) == str(slow_err.value)

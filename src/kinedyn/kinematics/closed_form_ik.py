@@ -52,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from kinedyn._call import parallel_rows
+from kinedyn._call import entry, parallel_rows
 from kinedyn._validate import joint_array, not_finite, pose_target_error
 from kinedyn.compiled import compiled
 from kinedyn.errors import ArgumentError, JointLimitError, ShapeError, UnreachableError
@@ -329,10 +329,13 @@ def ik_analytic(robot, target, *, respect_limits: bool = True, full: bool = Fals
         Q = np.empty((1, K.KMAX, n))
         S = np.empty((1, K.KMAX), dtype=np.bool_)
         out = np.empty((1, 4))
-        K.solve_rows(s["J"], s["G"], s["g"], target.reshape(1, 4, 4), np.empty((1, 12)),
-                     s["ref0"], s["ref0"], K.F_PACK | K.F_POSE | (K.F_LIMITS if respect_limits
-                                                                   else 0),
-                     RIGID_TOL, Q, S, out, 0, 1)
+        args = (s["J"], s["G"], s["g"], target.reshape(1, 4, 4), np.empty((1, 12)), s["ref0"],
+                s["ref0"], K.F_PACK | K.F_POSE | (K.F_LIMITS if respect_limits else 0),
+                RIGID_TOL, Q, S, out, 0, 1)
+        solve = s.get("solve")
+        if solve is None:  # the entry point for these types, which are this robot's always
+            solve = s["solve"] = entry(K.solve_rows, *args)
+        solve(*args)
         k = int(out[0, 1])
         if out[0, 0] > 0 and k > 0:
             return Q[0, :k]
