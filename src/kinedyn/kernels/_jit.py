@@ -51,8 +51,8 @@ class InternalDispatcher(LayerDispatcher):
     """The dispatcher of a kernel called only from compiled code (``kernel(internal=True)``).
 
     numba builds no entry from Python for it: for a small helper the two wrappers are about
-    a third of its compilation, and the kernel layer is some sixty helpers, each compiled
-    before the first call of any public function. A call from Python (a test, an
+    a third of its compilation, and kinedyn has some ninety such helpers (the algebra, the
+    joint geometry, the passes, the solvers' sub-problems, the simulation loop's pieces). A call from Python (a test, an
     interactive session) is served by a twin compiled on demand with the entries (not
     cached on disk, where it would share the kernel's file): the same compiled code,
     slower to reach the first time.
@@ -135,8 +135,9 @@ def kernel(fn=None, *, fastmath: bool = True, nogil: bool = False, inline: bool 
     branches, two atomic operations each, which cost a short kernel more than its
     arithmetic. Only for a function that allocates nothing itself and whose arrays outlive
     it (its caller holds them), as the batched twins (:mod:`kinedyn.kernels.batch`) and
-    the specialised loop of :mod:`kinedyn.control._codegen`; each function it calls keeps
-    the options it was compiled with.
+    the specialised loop of :mod:`kinedyn.control._codegen`. A function it calls that is
+    compiled within its compilation inherits the option unless it sets its own (see
+    :func:`keeps_references`).
 
     ``internal=True``: the function is called only from compiled code, and numba builds
     no entry from Python for it (see :class:`InternalDispatcher`).
