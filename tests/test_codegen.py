@@ -180,13 +180,13 @@ LAWS = {
 FIELDS = ("q", "qd", "qdd", "tau", "energy", "V", "Vdot", "theta_hat")
 
 
-def _agree(fast, slow):
+def _agree(fast, slow, tol=1e-9):
     assert np.array_equal(fast.success, slow.success) and fast.message == slow.message
     for name in FIELDS:
         a, b = getattr(fast, name), getattr(slow, name)
         assert (a is None) == (b is None), name
         if a is not None:
-            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, err_msg=name)
+            np.testing.assert_allclose(a, b, rtol=tol, atol=tol, err_msg=name)
 
 
 @pytest.mark.parametrize("law, limits", [(law, "ignore") for law in LAWS]
@@ -204,11 +204,7 @@ def test_one_law_loop_equals_the_loop_of_every_law(law, limits, monkeypatch):
     assert _codegen.law_kernel(code, limits == "clamp") is not CK.simulate_rows
     monkeypatch.setattr(_codegen, "law_kernel", lambda ctrl, clamp: CK.simulate_rows)
     every = simulate(ARM, [0.1, 0.2], [0.0, 0.3], t, ctl, **kw)
-    assert np.array_equal(one.success, every.success) and one.message == every.message
-    for name in FIELDS:
-        a, b = getattr(one, name), getattr(every, name)
-        if a is not None:
-            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=name)
+    _agree(one, every, tol=1e-12)
 
 
 def test_one_law_loop_holds_one_law_and_falls_back_without_a_cache(monkeypatch):

@@ -121,6 +121,13 @@ def _depends() -> str:
     return h.hexdigest()[:16]
 
 
+def _control(ctrl: int, refcount: bool) -> str:
+    """The source of a ``control`` that calls the law ``ctrl`` alone."""
+    law = "" if _LAWS[ctrl] is None else ("    _reference(breaks, coeffs, t, q, qd, R)\n"
+                                          f"    {_LAWS[ctrl]}\n")
+    return _CONTROL.format(refcount=refcount, law=law)
+
+
 def _light(source: str, light: bool) -> str:
     """A loop function's source decorated for the specialised module."""
     head, rest = source.split("\n", 1)
@@ -150,8 +157,6 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
         generic.remove("rnea")
     # The hard stops' impulse needs the (allocating) CRBA: with them, reference counting.
     light = ctrl in _ALLOCATION_FREE and not clamp
-    law = "" if _LAWS[ctrl] is None else ("    _reference(breaks, coeffs, t, q, qd, R)\n"
-                                          f"    {_LAWS[ctrl]}\n")
     # Later definitions replace the loop's own (names are looked up when compiled). The
     # steps run without reference counting when the law allows; the whole run (records
     # too) when the energies are generated as well.
@@ -168,7 +173,7 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
                 if sources[name].count(old) != 1:
                     raise RuntimeError(f"kinedyn.control._codegen: {old!r} not in {name}")
                 sources[name] = sources[name].replace(old, new)
-    tail = [_CONTROL.format(refcount=not light, law=law)]
+    tail = [_control(ctrl, refcount=not light)]
     tail += [_light(src, light) for src in sources.values()]
     if light:
         tail.append(_NO_CLAMP)
@@ -207,9 +212,7 @@ def law_kernel(ctrl: int, clamp: bool):
     from kinedyn.control import _kernels
 
     loop = inspect.getsource(_kernels)
-    law = "" if _LAWS[ctrl] is None else ("    _reference(breaks, coeffs, t, q, qd, R)\n"
-                                          f"    {_LAWS[ctrl]}\n")
-    tail = _CONTROL.format(refcount=True, law=law) + ("" if clamp else _NO_CLAMP)
+    tail = _control(ctrl, refcount=True) + ("" if clamp else _NO_CLAMP)
     try:
         kernel = load(loop + f"\n# calls into kinedyn sources {_depends()}\n"
                       "# --- one law, on the layer's kernels (kinedyn.control._codegen) ---\n"
