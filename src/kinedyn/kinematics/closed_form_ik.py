@@ -334,9 +334,9 @@ def ik_analytic(robot, target, *, respect_limits: bool = True, full: bool = Fals
                 RIGID_TOL, Q, S, out, 0, 1)
         solve = s.get("solve")
         if solve is None:  # the entry point for these types, which are this robot's always
-            s["solve"] = entry(K.solve_rows, *args)  # (which runs it once)
-        else:
-            solve(*args)
+            # (entry() runs the kernel only when it compiles it: another robot may have)
+            solve = s["solve"] = entry(K.solve_rows, *args)
+        solve(*args)
         k = int(out[0, 1])
         if out[0, 0] > 0 and k > 0:
             return Q[0, :k]
