@@ -150,6 +150,18 @@ _pool: list = []
 _pool_lock = threading.Lock()
 
 
+def _after_fork_in_child() -> None:
+    # A forked child has none of the parent's threads: its copy of the pool would queue
+    # work that no thread ever takes (a hang), and the lock may have been held mid-call.
+    global _pool_lock
+    _pool.clear()
+    _pool_lock = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
 def _threads() -> int:
     return max(1, int(os.environ.get("KINEDYN_NUM_THREADS", 0) or (os.cpu_count() or 1)))
 

@@ -1,5 +1,6 @@
 """The one decorator of kinedyn's compiled kernels: numba's ``njit`` with an on-disk cache
-that can never make ``import kinedyn`` fail.
+that can never make ``import kinedyn`` fail, and never go stale (it is keyed by every source
+of the package: :mod:`kinedyn.kernels._diskcache`).
 
 numba refuses to decorate a ``cache=True`` function (``RuntimeError: cannot cache function
 ...``) when neither the package's ``__pycache__`` nor a user cache directory is writable: a
@@ -16,6 +17,8 @@ import warnings
 import numba
 from numba.core import types as nbtypes
 from numba.core.registry import CPUDispatcher
+
+from kinedyn.kernels._diskcache import PackageCache
 
 # Let LLVM fuse multiply-adds (FMA); no reassociation, no NaN/inf assumptions.
 FM = frozenset({"contract"})
@@ -83,7 +86,8 @@ def _njit(f, opts: dict):
         cls = InternalDispatcher
     disp = cls(py_func=f, locals={}, targetoptions=targetoptions)
     if opts.get("cache"):
-        disp.enable_caching()
+        # Keyed by every source of the package, not only this function's file.
+        disp._cache = PackageCache(f)
     return disp
 
 

@@ -9,16 +9,13 @@ shares the rows among threads.
 
 The twin is the template's code object bound to globals that name the kernel: numba caches
 it on disk like any function of this module (under the twin's own name), which a closure
-over the kernel would not allow. numba checks only this file's time stamp before it loads a
-cached twin, so the name also carries a digest of the kernel's source file and of this
-package's: a changed kernel gets a new twin rather than a stale one.
+over the kernel would not allow. Like every kernel's, its cache is keyed by all of the
+package's sources (:mod:`kinedyn.kernels._diskcache`), so a changed kernel is never served
+by a stale twin.
 """
 from __future__ import annotations
 
-import os
-import sys
 import types
-import zlib
 
 import numpy as np
 
@@ -82,25 +79,10 @@ def _s2(J, G, a, b, flags):
 _SCALAR_TEMPLATES = {1: _s1, 2: _s2}
 
 
-def _digest(module: str) -> str:
-    here = os.path.dirname(__file__)
-    files = [getattr(sys.modules[module], "__file__", None) or ""]
-    files += sorted(os.path.join(here, f) for f in os.listdir(here) if f.endswith(".py"))
-    stamp = ""
-    for f in files:
-        try:
-            st = os.stat(f)
-            stamp += f"{f}:{st.st_mtime_ns}:{st.st_size};"
-        except OSError:
-            stamp += f"{f};"
-    return format(zlib.crc32(stamp.encode()), "08x")
-
-
 def _bind(kernel, template, prefix: str):
     keeps_references(kernel)
     py_func = kernel.py_func
-    name = (f"{prefix}_{py_func.__module__.replace('.', '_')}_{py_func.__name__}_"
-            f"{_digest(py_func.__module__)}")
+    name = f"{prefix}_{py_func.__module__.replace('.', '_')}_{py_func.__name__}"
     py = types.FunctionType(template.__code__, {"KERNEL": kernel, "np": np,
                                                 "__name__": __name__}, name)
     py.__qualname__ = name

@@ -1,0 +1,181 @@
+"""The compiled kernels' disk cache cannot go stale, and batches survive fork, spawn and
+threads (issue 18, items 4 and 5).
+
+The cold-process tests compile in fresh interpreters, on a copy of the package: ``slow``.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import kinedyn as kd
+from kinedyn._cache import prune
+from kinedyn.kernels import _diskcache
+
+PACKAGE = Path(kd.__file__).resolve().parent
+
+# One process's gravity vector, single and batched, printed as exact reprs.
+_PROBE = textwrap.dedent("""
+    import numpy as np, kinedyn as kd
+    from kinedyn.kernels._diskcache import cache_root
+    r = kd.models.load("planar2r")
+    Q = np.tile([0.3, -0.7], (300, 1))
+    print(repr(float(kd.gravity_vector(r, [0.3, -0.7])[1])))
+    print(repr(float(kd.gravity_vector(r, Q)[-1, 1])))
+    print(cache_root())
+""")
+
+
+def _copy_package(tmp_path: Path) -> Path:
+    shutil.copytree(PACKAGE, tmp_path / "kinedyn",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    return tmp_path
+
+
+def _probe(root: Path) -> tuple[float, float, Path]:
+    env = dict(os.environ, PYTHONPATH=str(root), KINEDYN_CACHE=str(root / "cache"))
+    env.pop("NUMBA_CACHE_DIR", None)
+    out = subprocess.run([sys.executable, "-c", _PROBE], env=env, cwd=root, check=True,
+                         capture_output=True, text=True, timeout=600).stdout.split()
+    return float(out[0]), float(out[1]), Path(out[2])
+
+
+@pytest.mark.slow
+def test_an_edited_helper_reaches_the_next_process(tmp_path):
+    """Warm ``gravity_vector`` in a copy of the package, then edit ``kernels/algebra.cross``
+    (a helper in another file than the kernel): the next process must compute with the
+    new helper, single and batched, and the old digest's cache is gone."""
+    root = _copy_package(tmp_path)
+    g1, gb1, cache1 = _probe(root)
+    assert g1 == gb1
+    assert cache1.is_dir() and cache1.parent == root / "kinedyn" / "__pycache__"
+    assert any(cache1.rglob("_kernels.gravity-*.nbi"))   # the cache was written and used
+
+    algebra = root / "kinedyn" / "kernels" / "algebra.py"
+    src = algebra.read_text()
+    old = "return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0"
+    assert old in src
+    algebra.write_text(src.replace(old, "return 0.0, 0.0, 0.0"))
+    g2, gb2, cache2 = _probe(root)
+
+    assert cache2 != cache1 and not cache1.exists()      # a new digest; the old one pruned
+    assert g2 == gb2
+    # With no moment arm from the cross product, gravity loads no joint: g = 0.
+    assert g1 != 0.0 and g2 == 0.0
+
+
+def test_digest_covers_every_source_file_and_only_them(tmp_path, monkeypatch):
+    root = _copy_package(tmp_path) / "kinedyn"
+    monkeypatch.setattr(_diskcache, "PACKAGE", root)
+    monkeypatch.setattr(_diskcache, "_state", {})
+    d0 = _diskcache.package_digest()
+    assert d0 == _diskcache.package_digest() and len(d0) == 16
+    (root / "__pycache__").mkdir(exist_ok=True)
+    (root / "__pycache__" / "junk.py").write_text("x = 1\n")    # caches do not count
+    monkeypatch.setattr(_diskcache, "_state", {})
+    assert _diskcache.package_digest() == d0
+    target = root / "kinematics" / "forward.py"
+    target.write_text(target.read_text() + "\n# an edit\n")
+    monkeypatch.setattr(_diskcache, "_state", {})
+    assert _diskcache.package_digest() != d0
+
+
+def test_cache_root_prunes_other_digests_in_tree_and_old_ones_when_shared(tmp_path,
+                                                                          monkeypatch):
+    pkg = tmp_path / "pkg"
+    (pkg / "__pycache__" / "numba-0000000000000000").mkdir(parents=True)
+    (pkg / "__pycache__" / "unrelated").mkdir()
+    shared = tmp_path / "shared"
+    (shared / "kinedyn-1111111111111111").mkdir(parents=True)   # recent: kept
+    (shared / "kinedyn-2222222222222222").mkdir()                # old: pruned
+    (shared / "other-tool").mkdir()
+    old = os.stat(shared).st_mtime - 30 * 86400
+    os.utime(shared / "kinedyn-2222222222222222", (old, old))
+    monkeypatch.setattr(_diskcache, "PACKAGE", pkg)
+    monkeypatch.setattr(_diskcache, "_state", {"digest": "abcdabcdabcdabcd"})
+    monkeypatch.setattr(_diskcache.config, "CACHE_DIR", "")
+    assert _diskcache.cache_root() == pkg / "__pycache__" / "numba-abcdabcdabcdabcd"
+    assert sorted(p.name for p in (pkg / "__pycache__").iterdir()) == [
+        "numba-abcdabcdabcdabcd", "unrelated"]
+
+    monkeypatch.setattr(_diskcache.config, "CACHE_DIR", str(shared))
+    assert _diskcache.cache_root() == shared / "kinedyn-abcdabcdabcdabcd"
+    assert sorted(p.name for p in shared.iterdir()) == [
+        "kinedyn-1111111111111111", "kinedyn-abcdabcdabcdabcd", "other-tool"]
+
+
+def test_generated_modules_are_pruned_by_age_and_size(tmp_path):
+    folder = tmp_path / "generated"
+    (folder / "__pycache__").mkdir(parents=True)
+    now = os.stat(folder).st_mtime
+    for k, (age_days, size) in enumerate([(40, 10), (1, 300), (2, 300), (0, 300)]):
+        f = folder / f"m{k}.py"
+        f.write_bytes(b"#" * size)
+        os.utime(f, (now - age_days * 86400, now - age_days * 86400))
+    stale = folder / "__pycache__" / "m0.cpython-311.pyc"
+    stale.write_bytes(b"x")
+    os.utime(stale, (now - 40 * 86400, now - 40 * 86400))
+    prune(folder, keep_days=30, max_bytes=700)
+    # m0 and its bytecode are too old; then m2 (the oldest left) goes until 600 <= 700.
+    assert sorted(p.name for p in folder.iterdir() if p.is_file()) == ["m1.py", "m3.py"]
+    assert not stale.exists()
+
+
+# --- fork, spawn, forkserver, threads ---------------------------------------------------
+
+def _batched_rnea(seed: int) -> np.ndarray:
+    r = kd.models.load("ur5")
+    rng = np.random.default_rng(seed)
+    Q = rng.uniform(-1, 1, (4 * 256, r.n))
+    return kd.rnea(r, Q, Q, Q)
+
+
+def _expected(seed: int) -> np.ndarray:
+    r = kd.models.load("ur5")
+    rng = np.random.default_rng(seed)
+    Q = rng.uniform(-1, 1, (4 * 256, r.n))
+    return np.array([kd.rnea(r, x, x, x) for x in Q])
+
+
+@pytest.fixture(scope="module")
+def parent_used_the_pool():
+    from kinedyn import _call
+
+    if _call._threads() < 2:
+        pytest.skip("one core: no thread pool to inherit")
+    _batched_rnea(0)            # the parent's pool now has live threads
+    assert _call._pool
+
+
+def test_fork_pool_after_a_batched_call_returns(parent_used_the_pool):
+    ctx = mp.get_context("fork")
+    with ctx.Pool(2) as pool:
+        res = pool.map_async(_batched_rnea, [1, 2])
+        out = res.get(timeout=300)      # a hang before the fix; a failure, not a stall
+    for seed, got in zip([1, 2], out):
+        np.testing.assert_allclose(got, _expected(seed), rtol=0, atol=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["spawn", "forkserver"])
+def test_spawned_workers_batch(method):
+    ctx = mp.get_context(method)
+    with cf.ProcessPoolExecutor(1, mp_context=ctx) as ex:
+        got = ex.submit(_batched_rnea, 3).result(timeout=600)
+    np.testing.assert_allclose(got, _expected(3), rtol=0, atol=1e-12)
+
+
+def test_batches_from_several_threads_at_once(parent_used_the_pool):
+    with cf.ThreadPoolExecutor(4) as ex:
+        outs = list(ex.map(_batched_rnea, range(4, 12)))
+    for seed, got in zip(range(4, 12), outs):
+        np.testing.assert_allclose(got, _expected(seed), rtol=0, atol=1e-12)
