@@ -179,3 +179,95 @@ def test_batches_from_several_threads_at_once(parent_used_the_pool):
         outs = list(ex.map(_batched_rnea, range(4, 12)))
     for seed, got in zip(range(4, 12), outs):
         np.testing.assert_allclose(got, _expected(seed), rtol=0, atol=1e-12)
+
+
+# --- compilation on a budget: one compiler per function, warm-up, the first-compile line --
+
+_COUNT = textwrap.dedent("""
+    import sys, time
+    from numba.core import event
+    names = []
+    class Count(event.Listener):
+        def on_start(self, ev):
+            names.append(ev.data["dispatcher"].py_func.__qualname__)
+        def on_end(self, ev):
+            pass
+    event.register("numba:compile", Count())
+    while time.time() < float(sys.argv[1]):   # both processes start compiling together
+        time.sleep(0.01)
+    import kinedyn as kd
+    kd.gravity_vector(kd.models.load("planar2r"), [0.1, 0.2])
+    print(" ".join(names))
+""")
+
+
+@pytest.mark.slow
+def test_two_cold_processes_never_compile_the_same_function(tmp_path):
+    import time
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path), KINEDYN_QUIET="1")
+    start = str(time.time() + 3.0)
+    procs = [subprocess.Popen([sys.executable, "-c", _COUNT, start], env=env,
+                              stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=600)[0].split() for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    both = outs[0] + outs[1]
+    assert "gravity" in both
+    # Each function compiled by one process alone; the other loaded it from the disk.
+    assert len(both) == len(set(both)), sorted(both)
+
+
+@pytest.mark.slow
+def test_a_tour_section_after_warmup_compiles_nothing(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path), KINEDYN_QUIET="1")
+    warm = subprocess.run([sys.executable, "-m", "kinedyn", "warmup", "--no-progress"],
+                          env=dict(env, KINEDYN_WARMUP_JOBS="tour: symbolic,core: kinematics"),
+                          capture_output=True, text=True, timeout=900)
+    assert warm.returncode == 0, warm.stderr[-2000:]
+    assert "2 jobs" in warm.stdout and "FAILED" not in warm.stdout
+    probe = _COUNT.replace(
+        'kd.gravity_vector(kd.models.load("planar2r"), [0.1, 0.2])',
+        'from kinedyn import tour; tour.symbolic(); tour.kinematics()')
+    out = subprocess.run([sys.executable, "-c", probe, "0"], env=env, capture_output=True,
+                         text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == []          # loaded, not one function compiled
+
+
+def test_warmup_arguments_are_checked():
+    with pytest.raises(kd.ArgumentError, match="unknown warm-up job"):
+        kd.warmup(jobs=["no such job"])
+    with pytest.raises(kd.ArgumentError, match="processes"):
+        kd.warmup(processes=0)
+    res = kd.warmup(jobs=["tour: kinematics"], processes=1, progress=False)
+    assert res.success and [j[0] for j in res.jobs] == ["tour: kinematics"]
+    assert "1 jobs" in str(res)
+
+
+class _Stream:
+    def __init__(self, tty: bool):
+        self.tty, self.text = tty, ""
+
+    def isatty(self):
+        return self.tty
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+
+def test_the_first_compile_is_announced_once_and_only_at_a_terminal(monkeypatch):
+    monkeypatch.setattr(_diskcache, "_state", dict(_diskcache._state))
+    monkeypatch.delenv("KINEDYN_QUIET", raising=False)
+    _diskcache._state.pop("announced", None)
+    pipe = _Stream(tty=False)
+    assert not _diskcache.announce(pipe) and pipe.text == ""
+    monkeypatch.setenv("KINEDYN_QUIET", "1")
+    tty = _Stream(tty=True)
+    assert not _diskcache.announce(tty) and tty.text == ""
+    monkeypatch.delenv("KINEDYN_QUIET")
+    assert _diskcache.announce(tty) and tty.text == _diskcache.ANNOUNCE + "\n"
+    assert "kinedyn warmup" in tty.text
+    assert not _diskcache.announce(tty) and tty.text.count("\n") == 1   # once per process

@@ -49,6 +49,8 @@ _LAZY = {
     "certify": "kinedyn.properties", "PropertyReport": "kinedyn.properties",
     "PropertyEntry": "kinedyn.properties",
     "simulate": "kinedyn.control", "SimulationResult": "kinedyn.control",
+    "warmup": "kinedyn._warmup", "warmup_jobs": "kinedyn._warmup",
+    "WarmupResult": "kinedyn._warmup",
 }
 
 

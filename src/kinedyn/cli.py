@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import pkgutil
 import sys
 import time
@@ -384,6 +385,15 @@ def cmd_bench(args) -> None:
         print(line)
 
 
+def cmd_warmup(args) -> None:
+    # KINEDYN_WARMUP_JOBS: a comma-separated subset (tests and CI images).
+    jobs = [j.strip() for j in os.environ.get("KINEDYN_WARMUP_JOBS", "").split(",") if j.strip()]
+    res = kd.warmup(processes=args.processes, progress=not args.no_progress, jobs=jobs or None)
+    print(res)
+    if not res.success:
+        raise SystemExit(1)
+
+
 def cmd_tour(args) -> None:
     from kinedyn import tour  # the tour builds every model: only for this command
 
@@ -402,6 +412,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("tour", help="a guided run over the built-in models, with real numbers")
     s.set_defaults(fn=cmd_tour)
+
+    s = sub.add_parser("warmup", help="compile every kernel for this machine now, once, "
+                       "with progress (later runs load them)")
+    s.add_argument("--processes", type=int, help="worker processes (default: the cores)")
+    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    s.set_defaults(fn=cmd_warmup)
 
     s = sub.add_parser("models", help="list the built-in robots")
     s.add_argument("--json", action="store_true", help="print JSON")

@@ -26,16 +26,18 @@ Within it, functions of the package sit in a folder per subpackage (``dynamics``
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import shutil
+import sys
 import time
 from pathlib import Path
 
 from numba.core import config
 from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
 
-__all__ = ["PackageCache", "package_digest", "cache_root"]
+__all__ = ["PackageCache", "package_digest", "cache_root", "compile_lock", "ANNOUNCE"]
 
 PACKAGE = Path(__file__).resolve().parent.parent
 KEEP_DAYS = 7
@@ -167,8 +169,61 @@ class _Impl(CompileResultCacheImpl):
     _locator_classes = [_DigestLocator]
 
 
+ANNOUNCE = ("kinedyn: compiling its kernels for this machine, once (cached on disk; "
+            "'kinedyn warmup' compiles them all)")
+
+
+def announce(stream=None) -> bool:
+    """Say :data:`ANNOUNCE` once per process on ``stream`` (standard error), and only to a
+    person at a terminal: not under ``KINEDYN_QUIET=1``, not into a pipe or a log, where a
+    line nobody asked for would break what reads it. Returns whether it was said."""
+    stream = sys.stderr if stream is None else stream
+    if _state.get("announced") or os.environ.get("KINEDYN_QUIET", "0") not in ("", "0"):
+        return False
+    try:
+        if not stream.isatty():
+            return False
+        _state["announced"] = True
+        stream.write(ANNOUNCE + "\n")
+        stream.flush()
+    except (AttributeError, OSError, ValueError):
+        return False
+    return True
+
+
 class PackageCache(FunctionCache):
     """numba's ``FunctionCache`` located by :class:`_DigestLocator`; construction raises
-    ``RuntimeError("cannot cache function ...")`` like numba's when no place is writable."""
+    ``RuntimeError("cannot cache function ...")`` like numba's when no place is writable.
+    A miss (a compilation follows) is announced once per process (:func:`announce`)."""
 
     _impl_class = _Impl
+
+    def load_overload(self, sig, target_context):
+        cres = super().load_overload(sig, target_context)
+        if cres is None:
+            announce()
+        return cres
+
+    @contextlib.contextmanager
+    def locked(self):
+        """Hold an exclusive lock on this function's cache entry across processes, so that
+        two processes never compile the same function at once: the second waits, then
+        loads what the first saved. numba compiles a function's callees within its own
+        compilation, and kinedyn's call graph has no cycle, so the locks cannot deadlock."""
+        try:
+            import fcntl
+        except ImportError:  # no POSIX locks (Windows): each process compiles its own
+            yield
+            return
+        path = os.path.join(self.cache_path, self._cache_file._index_name + ".lock")
+        try:
+            os.makedirs(self.cache_path, exist_ok=True)
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError:
+            yield
+            return
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            yield
+        finally:
+            os.close(fd)  # releases the lock

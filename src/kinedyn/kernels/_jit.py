@@ -15,6 +15,8 @@ import tempfile
 import warnings
 
 import numba
+from numba.core import sigutils
+from numba.core.compiler_lock import global_compiler_lock
 from numba.core import types as nbtypes
 from numba.core.registry import CPUDispatcher
 
@@ -38,6 +40,19 @@ class LayerDispatcher(CPUDispatcher):
     closed-form IK. The kernels never need a literal, so the arguments are widened to their
     plain types first.
     """
+
+    def compile(self, sig):
+        # Across processes, one compiles a function while the others wait and load it
+        # (kinedyn warmup's workers, a Dask cluster's cold workers). A signature compiled
+        # already in this process needs no lock.
+        cache = getattr(self, "_cache", None)
+        if (not isinstance(cache, PackageCache)
+                or tuple(sigutils.normalize_signature(sig)[0]) in self.overloads):
+            return super().compile(sig)
+        # numba's own (reentrant) lock first: a thread waiting for another process's file
+        # lock must not hold a file lock that a thread of this process, compiling, needs.
+        with global_compiler_lock, cache.locked():
+            return super().compile(sig)
 
     def get_call_template(self, args, kws):
         args = tuple(nbtypes.unliteral(a) for a in args)
