@@ -271,3 +271,17 @@ def test_the_first_compile_is_announced_once_and_only_at_a_terminal(monkeypatch)
     assert _diskcache.announce(tty) and tty.text == _diskcache.ANNOUNCE + "\n"
     assert "kinedyn warmup" in tty.text
     assert not _diskcache.announce(tty) and tty.text.count("\n") == 1   # once per process
+
+
+def test_generated_wrappers_show_their_source_and_traceback_lines():
+    import inspect
+    import traceback
+
+    src = inspect.getsource(kd.rnea)
+    assert src.startswith("def rnea(robot, q, qd, qdd") and "general(" in src
+    try:
+        kd.rnea(kd.models.load("planar2r"), [0.1], [0.0, 0.0], [0.0, 0.0])
+    except kd.ShapeError as exc:
+        frames = traceback.extract_tb(exc.__traceback__)
+    wrapper = [f for f in frames if f.filename == "<kinedyn wrapper rnea>"]
+    assert wrapper and all(f.line for f in wrapper)

@@ -20,6 +20,7 @@ again on the general path, which words the error.
 from __future__ import annotations
 
 import inspect
+import linecache
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -368,7 +369,11 @@ def numeric(kernel, shape: str | Callable[[int], tuple], *, flags: dict | None =
                "frame_packed": frame_packed, "CHOICES": choices, "choice": _choice,
                "empty": np.empty,
                "SCALAR": scalar_twin(kernel, len(arrays)) if scalar else None}
-        exec(compile(src, f"<kinedyn wrapper {stub.__name__}>", "exec"), env)
+        filename = f"<kinedyn wrapper {stub.__name__}>"
+        # Registered with linecache (no mtime: never checked against a file), so that
+        # inspect.getsource and tracebacks show the wrapper's lines.
+        linecache.cache[filename] = (len(src), None, src.splitlines(True), filename)
+        exec(compile(src, filename, "exec"), env)
         fn = env[stub.__name__]
         fn.__doc__ = stub.__doc__
         fn.__module__ = stub.__module__
