@@ -208,13 +208,15 @@ def test_single_thread_setting(monkeypatch, rng):
 
 NO_CACHE = r"""
 import sys, warnings
-import numba.core.caching as caching
-# No cache location numba finds by itself, as in a read-only install with an unwritable
-# HOME: only a directory named by NUMBA_CACHE_DIR (unset here) would do.
-impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # renamed in numba 0.6x
-user = (getattr(caching, "UserProvidedCacheLocator", None)
-        or caching._UserProvidedCacheLocator)
-impl._locator_classes = [user]
+from pathlib import Path
+from numba.core import config
+import kinedyn.kernels._diskcache as disk
+# No cache location of its own, as in a read-only install with an unwritable HOME: only a
+# directory named by NUMBA_CACHE_DIR (unset here) would do.
+def places():
+    if config.CACHE_DIR:
+        yield Path(config.CACHE_DIR)
+disk._places = places
 import tempfile
 if sys.argv[1] == "none":  # and no temporary directory either
     tempfile.gettempdir = lambda: "/proc/kinedyn-no-such-dir"

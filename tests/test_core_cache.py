@@ -53,11 +53,11 @@ def _probe(root: Path) -> tuple[float, float, Path]:
 def test_an_edited_helper_reaches_the_next_process(tmp_path):
     """Warm ``gravity_vector`` in a copy of the package, then edit ``kernels/algebra.cross``
     (a helper in another file than the kernel): the next process must compute with the
-    new helper, single and batched, and the old digest's cache is gone."""
+    new helper, single and batched (numba alone checks only the kernel's own file)."""
     root = _copy_package(tmp_path)
     g1, gb1, cache1 = _probe(root)
     assert g1 == gb1
-    assert cache1.is_dir() and cache1.parent == root / "kinedyn" / "__pycache__"
+    assert cache1 == root / "kinedyn" / "__pycache__" / "numba"
     assert any(cache1.rglob("_kernels.gravity-*.nbi"))   # the cache was written and used
 
     algebra = root / "kinedyn" / "kernels" / "algebra.py"
@@ -67,50 +67,56 @@ def test_an_edited_helper_reaches_the_next_process(tmp_path):
     algebra.write_text(src.replace(old, "return 0.0, 0.0, 0.0"))
     g2, gb2, cache2 = _probe(root)
 
-    assert cache2 != cache1 and not cache1.exists()      # a new digest; the old one pruned
-    assert g2 == gb2
+    assert cache2 == cache1 and g2 == gb2
     # With no moment arm from the cross product, gravity loads no joint: g = 0.
     assert g1 != 0.0 and g2 == 0.0
 
 
-def test_digest_covers_every_source_file_and_only_them(tmp_path, monkeypatch):
+def _stamp(root: Path, rel: str) -> str:
+    _diskcache._imports_of.clear()
+    _diskcache._stamps.clear()
+    return _diskcache.source_stamp(root / rel)
+
+
+def test_stamp_covers_the_imported_closure_and_nothing_else(tmp_path, monkeypatch):
     root = _copy_package(tmp_path) / "kinedyn"
     monkeypatch.setattr(_diskcache, "PACKAGE", root)
-    monkeypatch.setattr(_diskcache, "_state", {})
-    d0 = _diskcache.package_digest()
-    assert d0 == _diskcache.package_digest() and len(d0) == 16
-    (root / "__pycache__").mkdir(exist_ok=True)
-    (root / "__pycache__" / "junk.py").write_text("x = 1\n")    # caches do not count
-    monkeypatch.setattr(_diskcache, "_state", {})
-    assert _diskcache.package_digest() == d0
-    target = root / "kinematics" / "forward.py"
-    target.write_text(target.read_text() + "\n# an edit\n")
-    monkeypatch.setattr(_diskcache, "_state", {})
-    assert _diskcache.package_digest() != d0
+    kernel = "dynamics/_kernels.py"
+    s0 = _stamp(root, kernel)
+    assert s0 == _stamp(root, kernel)
+    # An unrelated module (nothing the dynamics kernels import) recompiles nothing.
+    (root / "identification" / "estimate.py").write_text(
+        (root / "identification" / "estimate.py").read_text() + "\n# an edit\n")
+    assert _stamp(root, kernel) == s0
+    # A helper two imports away (dynamics/_kernels -> kernels.passes -> kernels.algebra).
+    (root / "kernels" / "algebra.py").write_text(
+        (root / "kernels" / "algebra.py").read_text() + "\n# an edit\n")
+    s1 = _stamp(root, kernel)
+    assert s1 != s0
+    # A relative import and a function-level import count too.
+    extra = root / "kernels" / "_probe_mod.py"
+    extra.write_text("def f():\n    from .joint import link_pose\n    return link_pose\n")
+    p0 = _stamp(root, "kernels/_probe_mod.py")
+    (root / "kernels" / "joint.py").write_text(
+        (root / "kernels" / "joint.py").read_text() + "\n# an edit\n")
+    assert _stamp(root, "kernels/_probe_mod.py") != p0
 
 
-def test_cache_root_prunes_other_digests_in_tree_and_old_ones_when_shared(tmp_path,
-                                                                          monkeypatch):
-    pkg = tmp_path / "pkg"
-    (pkg / "__pycache__" / "numba-0000000000000000").mkdir(parents=True)
-    (pkg / "__pycache__" / "unrelated").mkdir()
-    shared = tmp_path / "shared"
-    (shared / "kinedyn-1111111111111111").mkdir(parents=True)   # recent: kept
-    (shared / "kinedyn-2222222222222222").mkdir()                # old: pruned
-    (shared / "other-tool").mkdir()
-    old = os.stat(shared).st_mtime - 30 * 86400
-    os.utime(shared / "kinedyn-2222222222222222", (old, old))
-    monkeypatch.setattr(_diskcache, "PACKAGE", pkg)
-    monkeypatch.setattr(_diskcache, "_state", {"digest": "abcdabcdabcdabcd"})
+def test_a_twin_is_stamped_with_the_kernel_it_binds():
+    from kinedyn.dynamics import _kernels
+    from kinedyn.kernels import batch
+
+    tw = batch.twin(_kernels.gravity, 1)
+    files = _diskcache._bound_kernel_files(tw.py_func)
+    assert Path(_kernels.__file__).resolve() in {Path(f).resolve() for f in files}
+
+
+def test_cache_root_follows_numba_cache_dir(tmp_path, monkeypatch):
+    monkeypatch.setattr(_diskcache, "_state", {})
+    monkeypatch.setattr(_diskcache.config, "CACHE_DIR", str(tmp_path / "nb"))
+    assert _diskcache.cache_root() == tmp_path / "nb" and (tmp_path / "nb").is_dir()
     monkeypatch.setattr(_diskcache.config, "CACHE_DIR", "")
-    assert _diskcache.cache_root() == pkg / "__pycache__" / "numba-abcdabcdabcdabcd"
-    assert sorted(p.name for p in (pkg / "__pycache__").iterdir()) == [
-        "numba-abcdabcdabcdabcd", "unrelated"]
-
-    monkeypatch.setattr(_diskcache.config, "CACHE_DIR", str(shared))
-    assert _diskcache.cache_root() == shared / "kinedyn-abcdabcdabcdabcd"
-    assert sorted(p.name for p in shared.iterdir()) == [
-        "kinedyn-1111111111111111", "kinedyn-abcdabcdabcdabcd", "other-tool"]
+    assert _diskcache.cache_root() == _diskcache.PACKAGE / "__pycache__" / "numba"
 
 
 def test_generated_modules_are_pruned_by_age_and_size(tmp_path):

@@ -1,65 +1,121 @@
-"""numba's on-disk cache for kinedyn's kernels, keyed by every source of the package.
+"""numba's on-disk cache for kinedyn's kernels, stamped with every source they depend on.
 
 numba checks a cached function against the file that defines it and nothing else. A kernel
-calls helpers in other files (the spatial algebra, the joint geometry, the passes), and code
-generated for one robot calls the package's kernels: edit ``kernels/algebra.cross``, or
-upgrade over an old install, and numba would go on loading machine code compiled from the
-old helper, a silent wrong answer.
+calls helpers in other files (the spatial algebra, the joint geometry, the passes), a
+batched twin calls the kernel it was made for, and code generated for one robot calls the
+package's kernels: edit ``kernels/algebra.cross``, or upgrade over an old install, and numba
+would go on loading machine code compiled from the old helper, a silent wrong answer.
 
-So every kernel of kinedyn, and every function of the modules it generates, is cached under
-one directory per *package digest* (a hash of all of the package's ``.py`` files, with
-the path of each), and the digest is also each index's source stamp: any edit anywhere in
-the package makes every cached kernel unreachable, and the next process compiles afresh.
-Directories of other digests are pruned: at once in the package's own tree (only one
-version of the package lives there), after :data:`KEEP_DAYS` days unused in a directory
-that several installs may share.
+So each cached function's stamp is a hash of its own file and of every kinedyn module that
+file imports, transitively (read from the import statements, at module and function level;
+a twin adds the modules of the kernels it binds). An edit anywhere in that closure makes the
+entry stale, and numba compiles it again and overwrites it; an edit elsewhere (the
+identification, the plots) recompiles nothing. The closure over-approximates what the
+machine code depends on, which is the safe side.
 
-Where the cache lives, the first that works:
-
-- ``$NUMBA_CACHE_DIR/kinedyn-<digest>`` when numba is told a directory (also set by
-  :func:`kinedyn.kernels._jit` when nothing else is writable);
-- ``<package>/__pycache__/numba-<digest>``, beside the package as numba's own default;
-- ``kinedyn._cache.cache_dir("numba")/<digest>`` (``$KINEDYN_CACHE``, the user's cache).
-
-Within it, functions of the package sit in a folder per subpackage (``dynamics``,
-``kernels``: module names repeat across them) and generated modules in ``ext/``.
+Where the cache lives, the first that works: ``$NUMBA_CACHE_DIR`` when numba is told a
+directory (also set by :mod:`kinedyn.kernels._jit` when nothing else is writable), else
+``<package>/__pycache__/numba`` beside the package as numba's default, else
+``kinedyn._cache.cache_dir("numba")`` (``$KINEDYN_CACHE``, the user's cache); within it a
+folder per source folder, named as numba names them (a hash of the folder's path), so that
+two installs sharing a directory never share an entry.
 """
 from __future__ import annotations
 
+import ast
 import contextlib
 import hashlib
 import os
-import shutil
 import sys
-import time
 from pathlib import Path
 
 from numba.core import config
 from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
 
-__all__ = ["PackageCache", "package_digest", "cache_root", "compile_lock", "ANNOUNCE"]
+__all__ = ["PackageCache", "source_stamp", "cache_root", "ANNOUNCE", "announce"]
 
 PACKAGE = Path(__file__).resolve().parent.parent
-KEEP_DAYS = 7
 
 _state: dict = {}
+_imports_of: dict = {}   # (path, mtime_ns, size) -> the kinedyn module files it imports
+_stamps: dict = {}       # files -> source_stamp, once per process (a process runs one source)
 
 
-def package_digest() -> str:
-    """A hash of every ``.py`` file of the installed package (its path inside the package
-    and its bytes): 16 hex digits, computed once per process."""
-    digest = _state.get("digest")
-    if digest is None:
-        h = hashlib.sha256()
-        for path in sorted(PACKAGE.rglob("*.py")):
-            if "__pycache__" in path.parts:
-                continue
-            h.update(path.relative_to(PACKAGE).as_posix().encode())
-            h.update(b"\0")
-            h.update(path.read_bytes())
-            h.update(b"\0")
-        digest = _state["digest"] = h.hexdigest()[:16]
-    return digest
+def _module_file(name: str) -> Path | None:
+    """The file of module ``kinedyn.a.b`` (a package's ``__init__.py``), or None."""
+    parts = name.split(".")
+    if parts[0] != "kinedyn":
+        return None
+    base = PACKAGE.joinpath(*parts[1:])
+    for candidate in (base / "__init__.py", base.with_suffix(".py")):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _package_of(path: Path) -> str | None:
+    try:
+        rel = path.relative_to(PACKAGE).with_suffix("")
+    except ValueError:
+        return None
+    parts = ["kinedyn", *rel.parts]
+    return ".".join(parts[:-1])  # a module's package; an __init__'s own package
+
+
+def _imports(path: Path) -> set:
+    """The kinedyn module files that ``path`` imports anywhere (``import kinedyn.x``,
+    ``from kinedyn.x import y`` with ``y`` a module or a name, relative imports)."""
+    st = path.stat()
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    hit = _imports_of.get(key)
+    if hit is not None:
+        return hit
+    found = set()
+    package = _package_of(path)
+    for node in ast.walk(ast.parse(path.read_bytes(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            module = node.module or ""
+            if node.level:
+                if package is None:
+                    continue
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                module = ".".join(base + ([module] if module else []))
+            names = [module] + [f"{module}.{a.name}" for a in node.names]
+        else:
+            continue
+        for name in names:
+            f = _module_file(name)
+            if f is not None:
+                found.add(f)
+    _imports_of[key] = found
+    return found
+
+
+def source_stamp(*files) -> str:
+    """A hash of ``files`` and of every kinedyn module they import, transitively: what the
+    cached machine code of a function defined in them can depend on."""
+    todo = [Path(f).resolve() for f in files]
+    key = tuple(sorted(set(todo)))
+    hit = _stamps.get(key)
+    if hit is not None:
+        return hit
+    seen = set()
+    while todo:
+        f = todo.pop()
+        if f in seen:
+            continue
+        seen.add(f)
+        todo.extend(_imports(f) - seen)
+    h = hashlib.sha256()
+    for f in sorted(seen):
+        h.update(str(f.relative_to(PACKAGE) if f.is_relative_to(PACKAGE) else f.name).encode())
+        h.update(b"\0")
+        h.update(f.read_bytes())
+        h.update(b"\0")
+    _stamps[key] = stamp = h.hexdigest()
+    return stamp
 
 
 def _writable(path: Path) -> bool:
@@ -73,75 +129,50 @@ def _writable(path: Path) -> bool:
         return False
 
 
-def _prune(parent: Path, prefix: str, keep: str, max_age_s: float) -> None:
-    """Remove ``parent/prefix*`` directories other than ``keep`` unused for ``max_age_s``."""
-    now = time.time()
-    try:
-        entries = list(parent.iterdir())
-    except OSError:
-        return
-    for entry in entries:
-        if not entry.name.startswith(prefix) or entry.name == keep or not entry.is_dir():
-            continue
-        try:
-            if now - entry.stat().st_mtime >= max_age_s:
-                shutil.rmtree(entry, ignore_errors=True)
-        except OSError:
-            continue
-
-
 def _places():
-    """(parent, prefix, days kept) of the places the module docstring lists, in order."""
-    shared = KEEP_DAYS * 86400.0
     if config.CACHE_DIR:
-        yield Path(config.CACHE_DIR), "kinedyn-", shared
-    yield PACKAGE / "__pycache__", "numba-", 0.0
+        yield Path(config.CACHE_DIR)
+    yield PACKAGE / "__pycache__" / "numba"
     try:
         from kinedyn._cache import cache_dir
 
-        yield cache_dir("numba"), "", shared
+        yield cache_dir("numba")
     except Exception:  # no writable user cache either
         return
 
 
 def cache_root() -> Path | None:
-    """The directory of this package digest's compiled kernels (created, checked writable,
-    older digests pruned; see the module docstring), or None when none is writable. Follows
-    ``numba.config.CACHE_DIR`` if that changes (the fallback of :mod:`kinedyn.kernels._jit`)."""
+    """The directory of the compiled kernels (see the module docstring), created and
+    checked writable, or None when none is. Follows ``numba.config.CACHE_DIR`` if that
+    changes (the fallback of :mod:`kinedyn.kernels._jit`)."""
     key = ("root", config.CACHE_DIR)
-    if key in _state:
-        return _state[key]
-    digest = package_digest()
-    root = None
-    for parent, prefix, age in _places():
-        candidate = parent / f"{prefix}{digest}"
-        if _writable(candidate):
-            root = candidate
-            try:
-                os.utime(candidate)  # in use: a shared directory keeps it KEEP_DAYS more
-            except OSError:
-                pass
-            _prune(parent, prefix, candidate.name, age)
-            break
-    _state[key] = root
-    return root
+    if key not in _state:
+        _state[key] = next((p for p in _places() if _writable(p)), None)
+    return _state[key]
 
 
-class _DigestLocator(_CacheLocator):
-    """Cache path under :func:`cache_root`; the stamp is the package digest with the hash
-    of the function's own file (a generated module lives outside the package)."""
+def _bound_kernel_files(py_func) -> list:
+    """Files of the kinedyn kernels a function reaches through globals it was given rather
+    than imported (a batched twin's ``KERNEL``)."""
+    files = []
+    for value in py_func.__globals__.values():
+        inner = getattr(value, "py_func", None)
+        mod = sys.modules.get(getattr(inner, "__module__", None) or "")
+        f = getattr(mod, "__file__", None)
+        if f and Path(f).resolve().is_relative_to(PACKAGE):
+            files.append(f)
+    return files
+
+
+class _StampLocator(_CacheLocator):
+    """Cache path under :func:`cache_root`; the stamp is :func:`source_stamp` of the
+    function's file (and of the kernels bound into its globals)."""
 
     def __init__(self, py_func, py_file, root: Path):
         self._py_file = os.path.abspath(py_file)
         self._lineno = py_func.__code__.co_firstlineno
-        try:
-            sub = Path(self._py_file).parent.relative_to(PACKAGE).as_posix() or "_"
-            self._cache_path = str(root / "pkg" / sub)
-        except ValueError:
-            self._cache_path = str(root / "ext" / self.get_suitable_cache_subpath(py_file))
-        with open(self._py_file, "rb") as f:
-            own = hashlib.sha256(f.read()).hexdigest()
-        self._stamp = (package_digest(), own)
+        self._cache_path = str(root / self.get_suitable_cache_subpath(self._py_file))
+        self._stamp = source_stamp(self._py_file, *_bound_kernel_files(py_func))
 
     def get_cache_path(self):
         return self._cache_path
@@ -166,7 +197,7 @@ class _DigestLocator(_CacheLocator):
 
 
 class _Impl(CompileResultCacheImpl):
-    _locator_classes = [_DigestLocator]
+    _locator_classes = [_StampLocator]
 
 
 ANNOUNCE = ("kinedyn: compiling its kernels for this machine, once (cached on disk; "
@@ -192,7 +223,7 @@ def announce(stream=None) -> bool:
 
 
 class PackageCache(FunctionCache):
-    """numba's ``FunctionCache`` located by :class:`_DigestLocator`; construction raises
+    """numba's ``FunctionCache`` located and stamped by :class:`_StampLocator`; construction raises
     ``RuntimeError("cannot cache function ...")`` like numba's when no place is writable.
     A miss (a compilation follows) is announced once per process (:func:`announce`)."""
 

@@ -18,6 +18,7 @@ import numba
 from numba.core import sigutils
 from numba.core.compiler_lock import global_compiler_lock
 from numba.core import types as nbtypes
+from numba.core.caching import NullCache
 from numba.core.registry import CPUDispatcher
 
 from kinedyn.kernels._diskcache import PackageCache
@@ -25,7 +26,7 @@ from kinedyn.kernels._diskcache import PackageCache
 # Let LLVM fuse multiply-adds (FMA); no reassociation, no NaN/inf assumptions.
 FM = frozenset({"contract"})
 
-__all__ = ["kernel", "keeps_references", "InternalDispatcher", "FM"]
+__all__ = ["kernel", "keeps_references", "InternalDispatcher", "FM", "ensure_cache"]
 
 _fallback: dict = {}  # "cache": the option that works when numba's own locations do not
 
@@ -45,7 +46,7 @@ class LayerDispatcher(CPUDispatcher):
         # Across processes, one compiles a function while the others wait and load it
         # (kinedyn warmup's workers, a Dask cluster's cold workers). A signature compiled
         # already in this process needs no lock.
-        cache = getattr(self, "_cache", None)
+        cache = ensure_cache(self)
         if (not isinstance(cache, PackageCache)
                 or tuple(sigutils.normalize_signature(sig)[0]) in self.overloads):
             return super().compile(sig)
@@ -100,10 +101,32 @@ def _njit(f, opts: dict):
         targetoptions.update(dict.fromkeys(_NO_ENTRY, True))
         cls = InternalDispatcher
     disp = cls(py_func=f, locals={}, targetoptions=targetoptions)
-    if opts.get("cache"):
-        # Keyed by every source of the package, not only this function's file.
-        disp._cache = PackageCache(f)
+    # The disk cache is made on the first compilation (ensure_cache): its stamp reads the
+    # sources the function depends on, which need not cost every `import kinedyn`.
+    disp._cache_pending = bool(opts.get("cache"))
     return disp
+
+
+def ensure_cache(disp):
+    """The disk cache of a kernel's dispatcher, made on first need: a :class:`PackageCache`
+    stamped with every source the kernel depends on; where no location is writable, one
+    in a private temporary directory, else none (numba's ``NullCache``), with one warning."""
+    if getattr(disp, "_cache_pending", False):
+        disp._cache_pending = False
+        disp._cache = _make_cache(disp.py_func)
+    return disp._cache
+
+
+def _make_cache(f):
+    if _fallback.get("cache") is not False:
+        for attempt in range(2):
+            try:
+                return PackageCache(f)
+            except RuntimeError as exc:
+                if "cannot cache" not in str(exc) or attempt or not _fallback_cache():
+                    break
+        _fallback["cache"] = False
+    return NullCache()
 
 
 def _fallback_cache() -> bool:
@@ -177,17 +200,5 @@ def kernel(fn=None, *, fastmath: bool = True, nogil: bool = False, inline: bool 
             opts["internal"] = True
         if not refcount and counts_references():
             opts["_nrt"] = False
-        if _fallback.get("cache") is False:
-            opts["cache"] = False
-        try:
-            return _njit(f, opts)
-        except RuntimeError as exc:
-            if "cannot cache" not in str(exc):
-                raise
-            opts["cache"] = _fallback_cache()
-            try:
-                return _njit(f, opts)
-            except RuntimeError:
-                _fallback["cache"] = False
-                return _njit(f, dict(opts, cache=False))
+        return _njit(f, opts)
     return wrap if fn is None else wrap(fn)
