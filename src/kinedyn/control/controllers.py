@@ -11,14 +11,78 @@ vectors ``(n,)`` (diagonal) or symmetric positive-definite matrices ``(n, n)``. 
 ``tau_max`` the torque is saturated at ``+-tau_max`` (the proofs then hold only while it
 does not saturate). The controllers use the robot's rigid-body model (no armature, no
 friction).
+
+The robot a controller is built with is its *model*: the law and ``V`` use it. When
+:func:`kinedyn.simulate` runs it on a plant whose rigid-body model differs (geometry, joint
+kinds, inertial parameters or gravity: :func:`model_difference`), ``V`` is no longer the
+closed loop's Lyapunov function and may rise, so ``simulate`` warns (a ``UserWarning``
+naming both robots and the first difference). A robustness study, where the controller's
+model is deliberately an estimate or a nominal arm, says so with ``model_mismatch=True``
+when it builds the controller, and runs without the warning.
 """
 from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
 from kinedyn.errors import ArgumentError, ShapeError
 
-__all__ = ["Controller", "PD", "PDGravity", "ComputedTorque", "PDPlus", "SlotineLi"]
+__all__ = ["Controller", "PD", "PDGravity", "ComputedTorque", "PDPlus", "SlotineLi",
+           "Equilibrium", "model_difference"]
+
+_PARAMETERS = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+
+def model_difference(model, plant, *, rtol: float = 1e-9) -> str:
+    """What differs between two robots' rigid-body models, ``""`` when nothing does.
+
+    Compares what the controllers' laws and Lyapunov functions read: the joints' geometry
+    (origins, axes, kinds), the links' inertial parameters and gravity, each entry to
+    ``rtol`` relative (absolute below 1), so that a robot built again, or read from another
+    description of the same arm, is the same model. Armature, friction, joint limits and
+    the tool frame are not part of it (the controllers do not use them).
+
+    Args:
+        model, plant: two :class:`~kinedyn.Robot`.
+        rtol: relative tolerance of each packed entry.
+
+    Returns:
+        ``""``, or the first difference in words, e.g. ``"link 'link2' m: 1 vs 2"``.
+
+    >>> import kinedyn as kd
+    >>> model_difference(kd.models.planar2r(), kd.models.planar2r())
+    ''
+    >>> model_difference(kd.models.planar2r(), kd.models.planar2r(m2=2.0))
+    "link 'link2' m: 1 vs 2"
+    """
+    from kinedyn.compiled import C_ARMATURE, C_AXIS, C_INERTIA, C_KIND, C_P, C_POINT, compiled
+
+    if model is plant:
+        return ""
+    a, b = compiled(model), compiled(plant)
+    if a.n != b.n:
+        return f"{a.n} joints vs {b.n}"
+
+    def off(x, y):
+        return np.abs(x - y) > rtol * np.maximum(1.0, np.maximum(np.abs(x), np.abs(y)))
+
+    bad = off(a.J[:, :C_ARMATURE], b.J[:, :C_ARMATURE])
+    if bad.any():
+        i, c = np.argwhere(bad)[0]
+        x, y = a.J[i, c], b.J[i, c]
+        joint, link = model.joints[i].name, model.links[i].name
+        if c >= C_INERTIA:
+            return f"link {link!r} {_PARAMETERS[c - C_INERTIA]}: {x:.6g} vs {y:.6g}"
+        what = ("kind" if c == C_KIND else "axis point" if c >= C_POINT else
+                "axis" if c >= C_AXIS else "origin position" if c >= C_P else
+                "origin rotation")
+        return f"joint {joint!r} {what}: {x:.6g} vs {y:.6g}"
+    bad = off(a.G[:3], b.G[:3])
+    if bad.any():
+        return f"gravity: {np.round(a.G[:3], 6).tolist()} vs {np.round(b.G[:3], 6).tolist()}"
+    return ""
 
 
 def _gain(K, n: int, name: str, *, semidefinite: bool = False) -> np.ndarray:
@@ -88,6 +152,165 @@ def _kinetic(robot, q, v):
     return kinetic_energy(robot, q, v)
 
 
+@dataclass(frozen=True)
+class Equilibrium:
+    """A rest point of PD control (:func:`_pd_equilibrium`), and how it was found.
+
+    Attributes:
+        q: ``(n,)`` [rad or m] the point (where the search stopped, when it failed).
+        success: True when ``q`` is an equilibrium (``residual <= tolerance``) and a strict
+            local minimum of ``U`` (``min_eigenvalue > 0`` beyond rounding): stable.
+        message: what was found, or why not.
+        residual: [N m or N] ``|Kp (q_des - q) - g(q)|`` at ``q``.
+        tolerance: [N m or N] the largest residual taken as an equilibrium.
+        min_eigenvalue: [N m/rad, ...] smallest eigenvalue of the Hessian of ``U``,
+            ``Kp + dg/dq``, at ``q``.
+        iterations: Newton steps taken.
+    """
+
+    q: np.ndarray
+    success: bool
+    message: str
+    residual: float
+    tolerance: float
+    min_eigenvalue: float
+    iterations: int
+
+
+def _pd_equilibrium(robot, Kp, q_des, *, max_iter: int = 200) -> Equilibrium:
+    """The stable rest point of ``tau = Kp (q_des - q) - Kd qd`` under gravity.
+
+    Its equilibria solve ``Kp (q_des - q) = g(q)``: they are the critical points of
+    ``U(q) = 1/2 (q_des - q)^T Kp (q_des - q) + P(q)`` (``P`` the potential energy,
+    ``dP/dq = g``), stable where the Hessian ``Kp + dg/dq`` is positive definite. ``U`` is
+    coercive (``Kp > 0``, ``P`` at most linear), so it has a minimum; this finds a strict
+    local one by a damped Newton descent on ``U`` from ``q_des`` (steps along ``|H|^-1``,
+    so that saddles repel; an equilibrium that is a saddle or a maximum, such as an arm
+    held upright by a weak spring, is left along its direction of negative curvature), and
+    checks the residual and the Hessian where it stops.
+
+    Args:
+        robot: the controller's model (a :class:`~kinedyn.Robot`).
+        Kp: ``(n, n)`` symmetric positive definite [N m/rad, ...].
+        q_des: ``(n,)`` the set point [rad or m].
+        max_iter: Newton steps at most.
+
+    Returns:
+        :class:`Equilibrium` (``success`` False with a message when the search does not
+        converge, or ends where ``Kp + dg/dq`` is singular or indefinite).
+
+    >>> import numpy as np, kinedyn as kd
+    >>> arm = kd.models.planar2r()
+    >>> eq = _pd_equilibrium(arm, np.diag([40.0, 25.0]), np.array([0.6, 0.4]))
+    >>> eq.success, bool(eq.residual < 1e-9), bool(eq.min_eigenvalue > 0)
+    (True, True, True)
+    """
+    from kinedyn.dynamics import gravity_vector, potential_energy
+    from kinedyn.dynamics.derivatives import gravity_jacobian
+
+    Kp = np.asarray(Kp, dtype=float)
+    q_des = np.asarray(q_des, dtype=float)
+    n = q_des.size
+    kp = float(np.linalg.norm(Kp, 2))
+
+    def U(q):
+        e = q_des - q
+        return 0.5 * e @ Kp @ e + float(potential_energy(robot, q))
+
+    def grad(q):  # dU/dq = g(q) - Kp (q_des - q): minus the equilibrium equation's residual
+        g = gravity_vector(robot, q)
+        return g - Kp @ (q_des - q), g
+
+    def tolerance(q, g):
+        # rounding of Kp (q_des - q) and of g: relative to the terms, not to their difference
+        return 1e-10 * max(1.0, kp * (np.abs(q_des).max() + np.abs(q).max()),
+                           float(np.abs(g).max()))
+
+    def hessian(q):
+        H = Kp + gravity_jacobian(robot, q)
+        lam, W = np.linalg.eigh(0.5 * (H + H.T))
+        return lam, W, 1e-8 * max(kp, float(np.abs(lam).max()))
+
+    q = q_des.copy()
+    u = U(q)
+    r, g = grad(q)
+    it = polish = 0
+    reason = ""
+    while True:
+        lam, W, flat = hessian(q)
+        res, tol = float(np.linalg.norm(r)), tolerance(q, g)
+        if res <= tol:
+            if lam[0] > flat and polish < 5:
+                # within the tolerance: full Newton steps while they still gain digits
+                qn = q - W @ ((W.T @ r) / lam)
+                rn, gn = grad(qn)
+                if np.linalg.norm(rn) < 0.5 * res:
+                    q, r, g, u = qn, rn, gn, U(qn)
+                    polish += 1
+                    continue
+            if lam[0] >= -flat:
+                break  # a strict minimum, or a singular Hessian (told apart below)
+            # an unstable equilibrium: leave it downhill along the negative curvature
+            d = W[:, 0]
+            step = None
+            for a in 0.5 ** np.arange(0, 30):
+                for s in (a * d, -a * d):
+                    if U(q + s) < u - 1e-12 * max(1.0, abs(u)):
+                        step = s
+                        break
+                if step is not None:
+                    break
+            if step is None:
+                reason = "no descent from this unstable equilibrium was found"
+                break
+        else:
+            if it >= max_iter:
+                reason = f"Newton did not converge in {max_iter} iterations"
+                break
+            # Newton on |H|: a descent direction even where H is indefinite
+            p = -W @ ((W.T @ r) / np.maximum(np.abs(lam), flat))
+            cap = np.sqrt(n)  # at most ~1 rad (or m) a joint: U is not quadratic far away
+            if np.linalg.norm(p) > cap:
+                p *= cap / np.linalg.norm(p)
+            slope = float(r @ p)
+            noise = 1e-13 * max(1.0, abs(u), 0.5 * kp * float(q_des @ q_des))
+            step = None
+            a = 1.0
+            while a > 1e-12:
+                if U(q + a * p) <= u + 1e-4 * a * slope + noise:
+                    step = a * p
+                    break
+                a *= 0.5
+            if step is None:
+                reason = "the line search found no decrease of U"
+                break
+        q = q + step
+        u = U(q)
+        r, g = grad(q)
+        it += 1
+        if it > max_iter + 30:  # escapes and steps together
+            reason = f"Newton did not converge in {max_iter} iterations"
+            break
+    lam, _, flat = hessian(q)
+    res, tol = float(np.linalg.norm(r)), tolerance(q, g)
+    lmin = float(lam[0])
+    where = f"residual |Kp (q_des - q) - g(q)| = {res:.3g} (tolerance {tol:.3g})"
+    if res > tol:
+        msg, ok = f"{reason or 'not converged'}: {where}", False
+    elif lmin > flat:
+        msg, ok = (f"a strict local minimum of U after {it + polish} Newton steps: {where}, smallest "
+                   f"eigenvalue of Kp + dg/dq {lmin:.6g}"), True
+    elif lmin >= -flat:
+        msg, ok = (f"an equilibrium ({where}) where Kp + dg/dq is singular (smallest "
+                   f"eigenvalue {lmin:.3g}): its stability is not decided at second order"), \
+            False
+    else:
+        msg, ok = (f"an unstable equilibrium ({where}; Kp + dg/dq has the eigenvalue "
+                   f"{lmin:.6g}): {reason}"), False
+    q.setflags(write=False)
+    return Equilibrium(q, ok, msg, res, tol, lmin, it + polish)
+
+
 class Controller:
     """Base of the built-in controllers. ``nz`` extra states (the adaptive estimates),
     starting at ``z0``; ``torque(t, q, qd, z)`` and ``zdot(t, q, qd, z)`` are the law."""
@@ -96,15 +319,38 @@ class Controller:
     code = None  # the compiled loop's controller code (see control/_kernels.py)
     name = "controller"
 
-    def __init__(self, robot, reference, tau_max=None):
+    def __init__(self, robot, reference, tau_max=None, model_mismatch=False):
         from kinedyn.compiled import compiled
 
         compiled(robot)  # a symbolic robot fails here, with its message
+        if not isinstance(model_mismatch, (bool, np.bool_)):
+            raise ArgumentError("model_mismatch", model_mismatch, "model_mismatch must be True "
+                                f"or False, given {model_mismatch!r:.60}")
         self.robot = robot
         self.n = robot.n
         self.reference = _reference(reference, robot.n)
         self.tau_max = _tau_max(tau_max, robot.n)
         self.z0 = np.zeros(0)
+        self.model_mismatch = bool(model_mismatch)
+
+    def _check_plant(self, plants) -> None:
+        """Warn when a plant ``kinedyn.simulate`` runs this controller on is not its model
+        (unless it was built with ``model_mismatch=True``). ``plants``: the list of robots
+        simulated. Called at the entry of ``simulate``, so ``stacklevel`` names its caller."""
+        if self.model_mismatch:
+            return
+        diffs = [(b, r, d) for b, r in enumerate(plants)
+                 if (d := model_difference(self.robot, r))]
+        if not diffs:
+            return
+        b, r, d = diffs[0]
+        which = (f"the plant {r.name!r}" if len(plants) == 1 else
+                 f"{len(diffs)} of the {len(plants)} plants (first: robot {b}, {r.name!r})")
+        warnings.warn(f"{self.name} controller: its model {self.robot.name!r} differs from "
+                      f"{which} ({d}); the law and V use the controller's model, so V is not "
+                      "the closed loop's Lyapunov function and may rise. For a robustness "
+                      "study with an estimated or nominal model, build the controller with "
+                      "model_mismatch=True", UserWarning, stacklevel=3)
 
     def _ref(self, t, q):
         t = np.asarray(t, dtype=float)
@@ -147,40 +393,45 @@ class PD(Controller):
     """PD alone, to a set point ``q_des``: ``tau = Kp (q_des - q) - Kd qd``.
 
     Under gravity it stops short. Its equilibrium ``q_bar`` solves ``Kp (q_des - q_bar) =
-    g(q_bar)`` (:attr:`equilibrium`, found by Newton's method), so the steady-state error is
-    ``Kp^-1 g(q_bar)``. Lyapunov function (total energy of the arm and the spring):
-    ``V = 1/2 qd^T M qd + U(q) - U(q_bar)`` with ``U(q) = 1/2 e^T Kp e + P(q)``, ``V >= 0``
-    when ``Kp`` dominates the gravity Lipschitz constant (``lambda_min(Kp) > k_g``, so that
-    ``U`` is strictly convex), and ``Vdot = qd^T (tau - g) - qd^T Kp e + ... = -qd^T Kd qd``
-    (``d/dt 1/2 qd^T M qd = qd^T (tau - C qd - g) + 1/2 qd^T Mdot qd`` and ``Mdot - 2C`` is
-    skew). LaSalle: ``qd -> 0`` forces ``q -> q_bar``.
+    g(q_bar)``, so the steady-state error is ``Kp^-1 g(q_bar)``. Lyapunov function (total
+    energy of the arm and the spring): ``V = 1/2 qd^T M qd + U(q) - U(q_bar)`` with
+    ``U(q) = 1/2 e^T Kp e + P(q)``, and ``Vdot = qd^T (tau - g) - qd^T Kp e + ... =
+    -qd^T Kd qd`` (``d/dt 1/2 qd^T M qd = qd^T (tau - C qd - g) + 1/2 qd^T Mdot qd`` and
+    ``Mdot - 2C`` is skew). LaSalle: ``qd -> 0`` forces ``q`` to an equilibrium.
+
+    The equilibria are the critical points of ``U``; ``q_bar`` is the strict local minimum
+    of ``U`` that a damped Newton descent from ``q_des`` reaches (:func:`_pd_equilibrium`:
+    checked to converge, and stable, ``Kp + dg/dq`` positive definite there).
+    :attr:`equilibrium_result` says how it was found; :attr:`equilibrium` is ``q_bar``
+    ``(n,)``. ``V >= 0`` near ``q_bar``, and everywhere when ``Kp`` dominates the gravity
+    Lipschitz constant (``lambda_min(Kp) > k_g``: ``U`` strictly convex, one equilibrium);
+    with weaker gains ``U`` may have other wells, and a run that settles in a lower one
+    ends with ``V < 0``. When no stable equilibrium is found (the descent does not
+    converge, or ends where ``Kp + dg/dq`` is singular, so that second order does not
+    decide), the constructor warns, :attr:`equilibrium` is NaN and ``V`` is unavailable:
+    NaN, in :meth:`V` and in a simulation.
     """
 
     code = 1
     name = "pd"
 
-    def __init__(self, robot, Kp, Kd, q_des, *, tau_max=None):
-        super().__init__(robot, q_des, tau_max)
+    def __init__(self, robot, Kp, Kd, q_des, *, tau_max=None, model_mismatch=False):
+        super().__init__(robot, q_des, tau_max, model_mismatch)
         self.Kp = _gain(Kp, self.n, "Kp")
         self.Kd = _gain(Kd, self.n, "Kd")
         self.q_des = self.reference.q(0.0)
-        self.equilibrium = self._equilibrium()
-        self._U0 = float(self._U(self.equilibrium))
-
-    def _equilibrium(self):
-        from kinedyn.dynamics import gravity_vector
-
-        q = self.q_des.copy()
-        h = 1e-6
-        for _ in range(100):
-            r = self.Kp @ (self.q_des - q) - gravity_vector(self.robot, q)
-            if np.linalg.norm(r) < 1e-13 * max(1.0, np.abs(self.Kp).max()):
-                break
-            # Jacobian of r: -Kp - dg/dq (central differences of g)
-            E = h * np.eye(self.n)
-            dg = (gravity_vector(self.robot, q + E) - gravity_vector(self.robot, q - E)).T / (2 * h)
-            q = q - np.linalg.solve(-self.Kp - dg, r)
-        return q
+        self.equilibrium_result = _pd_equilibrium(self.robot, self.Kp, self.q_des)
+        if self.equilibrium_result.success:
+            self.equilibrium = self.equilibrium_result.q
+            self._U0 = float(self._U(self.equilibrium))
+        else:
+            # V = ... - U(q_bar) around a point that is not a stable equilibrium would look
+            # like a Lyapunov function and not be one: NaN says so in every sample
+            self.equilibrium = np.full(self.n, np.nan)
+            self._U0 = np.nan
+            warnings.warn(f"PD controller for {self.robot.name!r}: no stable equilibrium: "
+                          f"{self.equilibrium_result.message}; V is unavailable (NaN)",
+                          UserWarning, stacklevel=2)
 
     def _U(self, q):
         from kinedyn.dynamics import potential_energy
@@ -224,8 +475,8 @@ class PDGravity(Controller):
     code = 2
     name = "pd-gravity"
 
-    def __init__(self, robot, Kp, Kd, q_des, *, tau_max=None):
-        super().__init__(robot, q_des, tau_max)
+    def __init__(self, robot, Kp, Kd, q_des, *, tau_max=None, model_mismatch=False):
+        super().__init__(robot, q_des, tau_max, model_mismatch)
         self.Kp = _gain(Kp, self.n, "Kp")
         self.Kd = _gain(Kd, self.n, "Kd")
         self.q_des = self.reference.q(0.0)
@@ -262,10 +513,10 @@ class ComputedTorque(Controller):
     code = 3
     name = "computed-torque"
 
-    def __init__(self, robot, Kp, Kd, reference, *, tau_max=None):
+    def __init__(self, robot, Kp, Kd, reference, *, tau_max=None, model_mismatch=False):
         from scipy.linalg import solve_continuous_lyapunov
 
-        super().__init__(robot, reference, tau_max)
+        super().__init__(robot, reference, tau_max, model_mismatch)
         self.Kp = _gain(Kp, self.n, "Kp")
         self.Kd = _gain(Kd, self.n, "Kd")
         n = self.n
@@ -310,8 +561,8 @@ class PDPlus(Controller):
     code = 4
     name = "pd-plus"
 
-    def __init__(self, robot, Kp, Kd, reference, *, tau_max=None):
-        super().__init__(robot, reference, tau_max)
+    def __init__(self, robot, Kp, Kd, reference, *, tau_max=None, model_mismatch=False):
+        super().__init__(robot, reference, tau_max, model_mismatch)
         self.Kp = _gain(Kp, self.n, "Kp")
         self.Kd = _gain(Kd, self.n, "Kd")
 
@@ -373,8 +624,9 @@ class SlotineLi(Controller):
     name = "slotine-li"
     code = 5
 
-    def __init__(self, robot, Lambda, K, Gamma, reference, theta0, *, tau_max=None):
-        super().__init__(robot, reference, tau_max)
+    def __init__(self, robot, Lambda, K, Gamma, reference, theta0, *, tau_max=None,
+                 model_mismatch=False):
+        super().__init__(robot, reference, tau_max, model_mismatch)
         n = self.n
         self.Lambda = _gain(Lambda, n, "Lambda")
         self.K = _gain(K, n, "K")

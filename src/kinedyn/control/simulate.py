@@ -198,6 +198,8 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
                             "(t, q, qd) -> tau")
     if isinstance(controller, Controller) and controller.n != n:
         raise ShapeError("controller", f"a controller for {n} joints", controller.n)
+    if isinstance(controller, Controller):  # V uses its model: warn when it is not the plant
+        controller._check_plant(robots)
     for r in robots:
         compiled(r)
     if method in FIXED:
