@@ -154,12 +154,12 @@ def test_evaluator_equals_numpy_polynomials(q0, q1, T, t):
             q, qd, qdd = tr(tt)
             for j in range(2):
                 b, c = tr.breaks[j], tr.coeffs[j]
-                if tt <= b[0] or tt >= b[-1]:
-                    s = 0 if tt <= b[0] else len(c) - 1
-                    u = 0.0 if tt <= b[0] else b[-1] - b[-2]
+                if tt < b[0] or tt > b[-1]:   # at rest strictly outside the span only
+                    s = 0 if tt < b[0] else len(c) - 1
+                    u = 0.0 if tt < b[0] else b[-1] - b[-2]
                     want = (P(c[s])(u), 0.0, 0.0)
-                else:
-                    s = np.searchsorted(b, tt, side="right") - 1
+                else:   # at b[-1] itself: the last segment's left limit
+                    s = min(np.searchsorted(b, tt, side="right") - 1, len(c) - 1)
                     p = P(c[s])
                     want = (p(tt - b[s]), p.deriv()(tt - b[s]), p.deriv(2)(tt - b[s]))
                 np.testing.assert_allclose([q[j], qd[j], qdd[j]], want, rtol=1e-11,
@@ -262,4 +262,5 @@ def test_lspb_of_a_tiny_move_is_finite_and_exact(move):
         tr = tj.lspb([0.0, 0.0], [0.0, move], 1.0, **kw)
         q, qd, qdd = tr(np.linspace(0.0, 1.0, 11))
         assert np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))
-        assert q[-1, 1] == pytest.approx(move, rel=1e-12) and qd[-1, 1] == 0.0
+        # at t1 the last blend's own end velocity: zero to rounding of the move's scale
+        assert q[-1, 1] == pytest.approx(move, rel=1e-12) and abs(qd[-1, 1]) <= 1e-15 * move

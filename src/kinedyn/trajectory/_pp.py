@@ -2,8 +2,11 @@
 
 Each joint ``j`` has its own breakpoints ``breaks[j] = (t_0, ..., t_S)`` and, on segment
 ``s``, a polynomial of degree at most 5 in the local time ``u = t - t_s``:
-``q_j(t) = sum_k coeffs[j, s, k] u^k``. Outside ``[t_0, t_S]`` the trajectory holds its end
-positions at rest (``qd = qdd = 0``), so that a set-point controller tracking it settles.
+``q_j(t) = sum_k coeffs[j, s, k] u^k``. On ``[t_0, t_S]``, its end points included, the
+trajectory is its polynomials (at ``t_0`` and ``t_S`` their one-sided values: a profile's
+boundary velocities and accelerations are what was asked for); strictly outside it holds its
+end positions at rest (``qd = qdd = 0``), so that a set-point controller tracking it settles.
+A profile that starts or ends moving therefore has a jump in ``qd`` just outside its span.
 
 The same two arrays feed the compiled evaluator :func:`pp_eval`, which the compiled
 simulation loop calls at each integrator stage.
@@ -19,19 +22,28 @@ DEG = 6  # coefficients per segment (degree <= 5)
 
 @kernel
 def pp_eval(breaks, coeffs, t, q, qd, qdd):
-    """``q, qd, qdd`` ``(n,)`` of the piecewise polynomial at time ``t`` [s] (in place)."""
+    """``q, qd, qdd`` ``(n,)`` of the piecewise polynomial at time ``t`` [s] (in place).
+
+    On ``[t_0, t_S]``, end points included, the polynomials' values: at ``t_0`` the first
+    segment's (the right limit), at ``t_S`` the last segment's (the left limit), so a profile
+    gives its requested boundary velocities and accelerations there. Strictly before
+    ``t_0`` and after ``t_S`` the joint rests at its end positions (``qd = qdd = 0``).
+    """
     n = breaks.shape[0]
     S = coeffs.shape[1]
     for j in range(n):
+        # At t_0 itself the first segment's start, at t_S the last segment's end, even one of
+        # length zero (a blend shorter than the rounding of its break): their polynomials
+        # hold the boundary values.
         if t <= breaks[j, 0]:
-            s, u, rest = 0, 0.0, True
+            s, u, rest = 0, 0.0, t < breaks[j, 0]
         elif t >= breaks[j, S]:
-            s, u, rest = S - 1, breaks[j, S] - breaks[j, S - 1], True
+            s, u, rest = S - 1, breaks[j, S] - breaks[j, S - 1], t > breaks[j, S]
         else:
             s = 0
             while s < S - 1 and t >= breaks[j, s + 1]:
                 s += 1
-            u, rest = t - breaks[j, s], False
+            u = t - breaks[j, s]
         # (scalar reads: a view of the row would cost two reference-count calls)
         c0, c1, c2 = coeffs[j, s, 0], coeffs[j, s, 1], coeffs[j, s, 2]
         c3, c4, c5 = coeffs[j, s, 3], coeffs[j, s, 4], coeffs[j, s, 5]
@@ -58,7 +70,9 @@ class Trajectory:
         breaks: ``(n, S + 1)`` [s] each joint's segment boundaries.
         coeffs: ``(n, S, 6)`` polynomial coefficients in local time, lowest degree first.
         n: number of joints.
-        t0, t1: [s] start and end; outside them the trajectory rests at its end points.
+        t0, t1: [s] start and end. At ``t0`` and ``t1`` themselves ``qd, qdd`` are the
+            polynomials' one-sided values (the requested boundary values); strictly before
+            ``t0`` and after ``t1`` the trajectory rests at its end points.
     """
 
     kind = "piecewise polynomial"
@@ -122,9 +136,10 @@ class Trajectory:
         (segment ends included)."""
         t = np.unique(np.concatenate([np.linspace(self.t0, self.t1, samples),
                                       self.breaks.ravel()]))
-        # Just inside each segment end as well: the accelerations jump at a boundary.
+        # Just inside each segment end as well: the accelerations jump at a boundary (the
+        # span's own ends are the polynomials' one-sided values, so they count as inside).
         eps = 1e-12 * max(1.0, self.duration)
-        t = np.clip(np.concatenate([t, t - eps, t + eps]), self.t0 + eps, self.t1 - eps)
+        t = np.clip(np.concatenate([t, t - eps, t + eps]), self.t0, self.t1)
         _, qd, qdd = self(t)
         return np.abs(qd).max(axis=0), np.abs(qdd).max(axis=0)
 

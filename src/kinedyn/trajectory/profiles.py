@@ -6,7 +6,16 @@ evaluates ``q, qd, qdd`` at arrays of times and runs inside the compiled simulat
 A duration, limits, or both: with ``v_max``/``a_max`` [per joint, rad/s and rad/s^2] and no
 duration, the profile is the fastest one within the limits (all joints synchronised to the
 slowest); with a duration and limits, a duration that would break a limit raises
-:class:`~kinedyn.ArgumentError` naming the shortest feasible one.
+:class:`~kinedyn.ArgumentError` naming the shortest feasible one. A duration (or via-point
+times) so short that the profile's velocities or accelerations overflow the floating-point
+range, or so short against ``t0`` that ``t0 + duration == t0``, raises ArgumentError naming
+the duration (the times).
+
+Each profile is its polynomials on ``[t0, t1]``, end points included: at ``t0`` and ``t1``
+``qd`` and ``qdd`` are the boundary values asked for (``qd0``, ``qd1``, ...; zero for a
+rest-to-rest profile, whose ``qdd`` at the ends is the blend's for LSPB and the cubic's
+``6 D / T^2`` for a cubic). Strictly before ``t0`` and after ``t1`` it rests at its end
+positions.
 """
 from __future__ import annotations
 
@@ -56,6 +65,46 @@ def _limit(x, n: int, name: str):
     return v
 
 
+def _start(t0) -> float:
+    """The start time ``t0`` [s], a finite number."""
+    if isinstance(t0, bool) or not isinstance(t0, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(t0):
+        raise ArgumentError("t0", t0, f"t0 must be a finite number [s], given {t0!r}")
+    return float(t0)
+
+
+def _span(t0: float, T: float, name: str = "duration", value=None) -> float:
+    """The duration as the breaks ``(t0, t0 + T)`` hold it, ``(t0 + T) - t0`` [s].
+
+    The coefficients are computed with this span rather than with ``T``, so that the
+    polynomial evaluated at the last break gives the requested end values (a ``T`` that
+    rounds against a large ``t0`` would otherwise move the end point).
+    """
+    Ts = (t0 + T) - t0
+    if not Ts > 0.0:
+        raise ArgumentError(name, T if value is None else value,
+                            f"{name} {T:g} s is lost against the start time t0 = {t0:g} s "
+                            f"(t0 + {name} == t0 in floating point)")
+    return Ts
+
+
+# The largest factor each coefficient (of u^0 .. u^5) gets in q, qd or qdd.
+_DERIVATIVE_FACTORS = np.array([1.0, 1.0, 2.0, 6.0, 12.0, 20.0])
+
+
+def _trajectory(breaks, coeffs, name: str, value, what: str) -> Trajectory:
+    """The :class:`Trajectory` of ``breaks, coeffs``, its velocities and accelerations checked
+    to be within the floating-point range: a duration that is too short is named (``name``,
+    the user's argument, described by ``what``) rather than the internal coefficients."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        ok = bool(np.all(np.isfinite(coeffs * _DERIVATIVE_FACTORS)) and
+                  np.all(np.isfinite(breaks)))
+    if not ok:
+        raise ArgumentError(name, value, f"{what} is too short for this move: the profile's "
+                            "velocities or accelerations overflow the floating-point range")
+    return Trajectory(breaks, coeffs)
+
+
 def _duration(T, name: str = "duration") -> float:
     if isinstance(T, bool) or not isinstance(T, (int, float, np.integer, np.floating)) \
             or not (0.0 < float(T) < np.inf):
@@ -88,25 +137,40 @@ def _timing(kind: str, D: np.ndarray, T, v_max, a_max) -> float:
     return T
 
 
-def _segment(n: int, t0: float, T: float, c: np.ndarray) -> Trajectory:
+def _what(T: float, duration) -> str:
+    """The duration ``T`` [s] described for a message (``duration`` None: timed by the
+    limits)."""
+    return f"duration {T:g} s" + ("" if duration is not None else
+                                  " (the fastest within v_max/a_max)")
+
+
+def _segment(n: int, t0: float, T: float, coeffs_of, duration) -> Trajectory:
+    """One polynomial per joint on ``[t0, t0 + T]``, ``coeffs_of(T)`` ``(n, k)`` evaluated on
+    the span the breaks hold; ``duration`` is the user's (None: timed by the limits)."""
+    name, value, what = "duration", T if duration is None else duration, _what(T, duration)
+    T = _span(t0, T, name, value)
+    with np.errstate(all="ignore"):   # an overflow is reported by _trajectory, by name
+        c = coeffs_of(T)
     coeffs = np.zeros((n, 1, DEG))
     coeffs[:, 0, :c.shape[1]] = c
     breaks = np.empty((n, 2))
     breaks[:, 0], breaks[:, 1] = t0, t0 + T
-    return Trajectory(breaks, coeffs)
+    return _trajectory(breaks, coeffs, name, value, what)
 
 
+# Divided by T one power at a time: no T**5 to underflow for a short duration (a move of
+# zero then stays 0 / T = 0, not 0 / 0), and an overflow shows as inf, reported by name.
 def _cubic_coeffs(q0, q1, v0, v1, T):
-    D = q1 - q0
-    return np.stack([q0, v0, (3 * D - (2 * v0 + v1) * T) / T**2,
-                     (-2 * D + (v0 + v1) * T) / T**3], axis=-1)
+    DT = (q1 - q0) / T
+    return np.stack([q0, v0, (3 * DT - (2 * v0 + v1)) / T,
+                     (-2 * DT + (v0 + v1)) / T / T], axis=-1)
 
 
 def _quintic_coeffs(q0, q1, v0, v1, a0, a1, T):
-    D = q1 - q0
-    c3 = (20 * D - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T**2) / (2 * T**3)
-    c4 = (-30 * D + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T**2) / (2 * T**4)
-    c5 = (12 * D - 6 * (v1 + v0) * T + (a1 - a0) * T**2) / (2 * T**5)
+    DT = (q1 - q0) / T
+    c3 = (20 * DT - (8 * v1 + 12 * v0) - (3 * a0 - a1) * T) / T / (2 * T)
+    c4 = (-30 * DT + (14 * v1 + 16 * v0) + (3 * a0 - 2 * a1) * T) / T / T / (2 * T)
+    c5 = (12 * DT - 6 * (v1 + v0) + (a1 - a0) * T) / T / T / T / (2 * T)
     return np.stack([q0, v0, a0 / 2, c3, c4, c5], axis=-1)
 
 
@@ -139,7 +203,8 @@ def cubic(q0, q1, duration=None, *, qd0=None, qd1=None, v_max=None, a_max=None,
         raise ArgumentError("v_max", v_max, "limits apply to rest-to-rest profiles; with end "
                             "velocities give a duration and check trajectory.peaks()")
     T = _timing("cubic", q1 - q0, duration, v_max, a_max)
-    return _Profile(_segment(n, float(t0), T, _cubic_coeffs(q0, q1, v0, v1, T)), "cubic")
+    return _Profile(_segment(n, _start(t0), T, lambda T: _cubic_coeffs(q0, q1, v0, v1, T),
+                             duration), "cubic")
 
 
 def quintic(q0, q1, duration=None, *, qd0=None, qd1=None, qdd0=None, qdd1=None, v_max=None,
@@ -156,7 +221,8 @@ def quintic(q0, q1, duration=None, *, qd0=None, qd1=None, qdd0=None, qdd1=None, 
         raise ArgumentError("v_max", v_max, "limits apply to rest-to-rest profiles; with end "
                             "velocities give a duration and check trajectory.peaks()")
     T = _timing("quintic", q1 - q0, duration, v_max, a_max)
-    return _Profile(_segment(n, float(t0), T, _quintic_coeffs(q0, q1, v0, v1, a0, a1, T)),
+    return _Profile(_segment(n, _start(t0), T,
+                             lambda T: _quintic_coeffs(q0, q1, v0, v1, a0, a1, T), duration),
                     "quintic")
 
 
@@ -169,8 +235,12 @@ def minimum_jerk(q0, q1, duration=None, *, v_max=None, a_max=None,
     n = q0.size
     T = _timing("quintic", q1 - q0, duration, v_max, a_max)
     D = q1 - q0
-    c = np.stack([q0, 0 * D, 0 * D, 10 * D / T**3, -15 * D / T**4, 6 * D / T**5], axis=-1)
-    return _Profile(_segment(n, float(t0), T, c), "minimum jerk")
+
+    def coeffs(T):
+        DT3 = D / T / T / T
+        return np.stack([q0, 0 * D, 0 * D, 10 * DT3, -15 * DT3 / T, 6 * DT3 / T / T], axis=-1)
+
+    return _Profile(_segment(n, _start(t0), T, coeffs, duration), "minimum jerk")
 
 
 def lspb(q0, q1, duration=None, *, v_max=None, a_max=None, t0: float = 0.0) -> Trajectory:
@@ -195,6 +265,7 @@ def lspb(q0, q1, duration=None, *, v_max=None, a_max=None, t0: float = 0.0) -> T
     """
     q0, q1 = _points(q0, q1)
     n = q0.size
+    t0 = _start(t0)
     D = q1 - q0
     A = np.abs(D)
     v_lim, a_lim = _limit(v_max, n, "v_max"), _limit(a_max, n, "a_max")
@@ -202,7 +273,7 @@ def lspb(q0, q1, duration=None, *, v_max=None, a_max=None, t0: float = 0.0) -> T
         if v_lim is None or a_lim is None:
             raise ArgumentError("duration", None, "lspb needs a duration, or both v_max and "
                                 "a_max")
-        tri = A <= v_lim**2 / a_lim
+        tri = A <= v_lim * (v_lim / a_lim)   # (v_lim**2 may overflow)
         Tj = np.where(tri, 2 * np.sqrt(A / a_lim), A / v_lim + v_lim / a_lim)
         T = float(Tj.max())
         if T == 0.0:
@@ -210,10 +281,12 @@ def lspb(q0, q1, duration=None, *, v_max=None, a_max=None, t0: float = 0.0) -> T
                                 "a duration")
     else:
         T = _duration(duration)
+    name, value, what = "duration", T if duration is None else duration, _what(T, duration)
+    T = _span(t0, T, name, value)
     # The shortest duration each joint allows under the limits given.
     with np.errstate(divide="ignore", invalid="ignore"):
         if a_lim is not None and v_lim is not None:
-            tri = A <= v_lim**2 / a_lim
+            tri = A <= v_lim * (v_lim / a_lim)
             shortest = np.where(tri, 2 * np.sqrt(A / a_lim), A / v_lim + v_lim / a_lim)
         elif a_lim is not None:
             shortest = 2 * np.sqrt(A / a_lim)
@@ -232,35 +305,39 @@ def lspb(q0, q1, duration=None, *, v_max=None, a_max=None, t0: float = 0.0) -> T
     # Per joint: blend acceleration a and cruise speed v with A = v (T - v / a).
     v = np.zeros(n)
     a = np.ones(n)
-    for j in range(n):
-        if A[j] == 0.0:
-            continue
-        if a_lim is not None:
-            # The smaller root of v^2 - a T v + a A = 0, written without cancellation (a
-            # short move would lose every digit in a T - sqrt(...)).
-            disc = max((a_lim[j] * T) ** 2 - 4 * a_lim[j] * A[j], 0.0)
-            v[j] = 2 * a_lim[j] * A[j] / (a_lim[j] * T + np.sqrt(disc))
-            a[j] = a_lim[j]
-        else:
-            v[j] = 1.5 * A[j] / T if v_lim is None else min(1.5 * A[j] / T, v_lim[j])
-            # v (v / (v T - A)): v^2 would underflow for a tiny move.
-            a[j] = v[j] * (v[j] / (v[j] * T - A[j]))
-    moving = A > 0
-    breaks = np.empty((n, 4))
-    coeffs = np.zeros((n, 3, DEG))
-    sgn = np.sign(D)
-    for j in range(n):
-        if not moving[j]:
-            breaks[j] = [t0, t0 + T / 3, t0 + 2 * T / 3, t0 + T]
-            coeffs[j, :, 0] = q0[j]
-            continue
-        tb = v[j] / a[j]
-        s, aj, vj = sgn[j], a[j], v[j]
-        breaks[j] = [t0, t0 + tb, t0 + T - tb, t0 + T]
-        coeffs[j, 0, :3] = [q0[j], 0.0, s * aj / 2]
-        coeffs[j, 1, :2] = [q0[j] + s * aj * tb**2 / 2, s * vj]
-        coeffs[j, 2, :3] = [q1[j] - s * aj * tb**2 / 2, s * vj, -s * aj / 2]
-    tr = _Profile(Trajectory(breaks, coeffs), "LSPB")
+    with np.errstate(all="ignore"):  # an overflow is reported by _trajectory, by name
+        for j in range(n):
+            if A[j] == 0.0:
+                continue
+            if a_lim is not None:
+                # The smaller root of v^2 - a T v + a A = 0, written without cancellation (a
+                # short move would lose every digit in a T - sqrt(...)).
+                disc = max((a_lim[j] * T) ** 2 - 4 * a_lim[j] * A[j], 0.0)
+                v[j] = 2 * a_lim[j] * A[j] / (a_lim[j] * T + np.sqrt(disc))
+                a[j] = a_lim[j]
+            else:
+                v[j] = 1.5 * A[j] / T if v_lim is None else min(1.5 * A[j] / T, v_lim[j])
+                # v (v / (v T - A)): v^2 would underflow for a tiny move.
+                a[j] = v[j] * (v[j] / (v[j] * T - A[j]))
+        moving = A > 0
+        breaks = np.empty((n, 4))
+        coeffs = np.zeros((n, 3, DEG))
+        sgn = np.sign(D)
+        for j in range(n):
+            if not moving[j]:
+                breaks[j] = [t0, t0 + T / 3, t0 + 2 * T / 3, t0 + T]
+                coeffs[j, :, 0] = q0[j]
+                continue
+            tb = v[j] / a[j]
+            s, aj, vj = sgn[j], a[j], v[j]
+            breaks[j] = [t0, t0 + tb, t0 + T - tb, t0 + T]
+            # The blends as long as the breaks hold them (t0 + T - tb rounds): the last one then
+            # ends at rest at t1 to rounding, whatever the rounding of its break.
+            tb0, tb1 = breaks[j, 1] - breaks[j, 0], breaks[j, 3] - breaks[j, 2]
+            coeffs[j, 0, :3] = [q0[j], 0.0, s * aj / 2]
+            coeffs[j, 1, :2] = [q0[j] + s * aj * tb0**2 / 2, s * vj]
+            coeffs[j, 2, :3] = [q1[j] - s * aj * tb1**2 / 2, s * aj * tb1, -s * aj / 2]
+    tr = _Profile(_trajectory(breaks, coeffs, name, value, what), "LSPB")
     tr.v_cruise, tr.a_blend = v * sgn, a
     return tr
 
@@ -279,8 +356,6 @@ def via_points(points, times, *, qd0=None, qd1=None) -> Trajectory:
     >>> float(tr.q(1.0)[0]), float(tr.qd(1.0)[0])
     (1.0, 0.0)
     """
-    from scipy.interpolate import CubicSpline
-
     P = np.asarray(points, dtype=float)
     t = np.asarray(times, dtype=float)
     if P.ndim != 2 or P.shape[0] < 2:
@@ -293,10 +368,28 @@ def via_points(points, times, *, qd0=None, qd1=None) -> Trajectory:
         raise ArgumentError("times", times, "via-point times must increase strictly")
     n = P.shape[1]
     v0, v1 = _vec(qd0, n, "qd0"), _vec(qd1, n, "qd1")
-    sp = CubicSpline(t, P, bc_type=((1, v0), (1, v1)))
+    what = f"the spacing of times (down to {float(np.min(np.diff(t))):g} s)"
+    tr = _Profile(_spline(P, t, v0, v1, "times", times, what), "via points")
+    tr.points, tr.times = P, t
+    return tr
+
+
+def _spline(P, t, v0, v1, name: str, value, what: str) -> Trajectory:
+    """The clamped cubic spline through ``P`` ``(K, n)`` at ``t`` ``(K,)`` (strictly
+    increasing) with end velocities ``v0, v1``; a spacing of the knots too short for the
+    moves is reported as ``name`` (the user's argument, ``value``, described by ``what``)."""
+    from scipy.interpolate import CubicSpline
+
+    n = P.shape[1]
+    with np.errstate(all="ignore"):   # an overflow is reported by _trajectory, by name
+        try:
+            sp = CubicSpline(t, P, bc_type=((1, v0), (1, v1)))
+        except ValueError:   # scipy's own check of the slopes: they overflowed
+            sp = None
+    if sp is None:
+        raise ArgumentError(name, value, f"{what} is too short for this move: the spline's "
+                            "slopes overflow the floating-point range")
     # scipy: c[k, s, j] multiplies u^(3 - k).
     coeffs = np.zeros((n, len(t) - 1, DEG))
     coeffs[:, :, :4] = np.transpose(sp.c[::-1], (2, 1, 0))
-    tr = _Profile(Trajectory(np.broadcast_to(t, (n, len(t))), coeffs), "via points")
-    tr.points, tr.times = P, t
-    return tr
+    return _trajectory(np.broadcast_to(t, (n, len(t))), coeffs, name, value, what)
