@@ -19,10 +19,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from kinedyn._call import as_robot
+from kinedyn._validate import whole_number
 from kinedyn.errors import ArgumentError
 from kinedyn.identification import _linear
 
-__all__ = ["BaseParameters", "base_parameters", "random_motion", "exact_regrouping"]
+__all__ = ["BaseParameters", "base_parameters", "random_motion", "exact_regrouping",
+           "check_base"]
 
 # Preference when several column sets are independent: keep (as base parameter heads) the
 # parameters that the textbook regrouping keeps, so that a distal link's mass, MZ and YY
@@ -53,6 +56,8 @@ class BaseParameters:
         singular_values: ``(p,)`` ``|R_kk|`` of the pivoted QR of the column-scaled
             stacked regressor, decreasing: the gap after entry ``rank`` shows how clear
             the rank decision was.
+        robot_name: the name of the robot they were computed for (for messages; the
+            check that a ``base`` fits a robot is :func:`check_base`).
     """
 
     rank: int
@@ -66,6 +71,7 @@ class BaseParameters:
     friction: bool = False
     residual: float = 0.0
     singular_values: np.ndarray = field(default=None, repr=False)
+    robot_name: str = ""
 
     @property
     def size(self) -> int:
@@ -107,11 +113,33 @@ def _limits(robot):
     return lo, hi, v, a
 
 
-def random_motion(robot, samples: int, seed=0):
+def _rng(seed) -> np.random.Generator:
+    """``numpy.random.default_rng(seed)`` for None, an int >= 0 or a Generator /
+    SeedSequence; ArgumentError naming ``seed`` otherwise (numpy's TypeError would name
+    nothing)."""
+    if not isinstance(seed, (np.random.Generator, np.random.SeedSequence)):
+        seed = whole_number(seed, "seed", none=True, minimum=0)
+    return np.random.default_rng(seed)
+
+
+def random_motion(robot, samples: int, seed=0, *, within_limits: bool = True):
     """``(q, qd, qdd)``, each ``(samples, n)``: positions uniform within the joint limits,
-    velocities and accelerations uniform within ± their bounds (see :func:`_limits`)."""
-    rng = np.random.default_rng(seed)
+    velocities and accelerations uniform within ± their bounds (see :func:`_limits`).
+
+    With ``within_limits=False`` the positions cover the whole configuration space
+    instead: revolute joints a full turn ``[-π, π)`` whatever their limits, prismatic
+    joints their range where it is a proper finite interval, else ``[-1, 1]`` m. That is
+    what structural questions need (which parameters the torques determine does not
+    depend on a joint's box, and a box of zero width, ``lower == upper`` as in URDFs
+    that leave their limits at 0, would freeze the joint and hide parameters)."""
+    robot = as_robot(robot)
+    rng = _rng(seed)
     lo, hi, v, a = _limits(robot)
+    if not within_limits:
+        rev = np.array([j.kind == "revolute" for j in robot.joints])
+        proper = np.isfinite(robot.lower) & np.isfinite(robot.upper) & (hi > lo)
+        lo = np.where(rev, -np.pi, np.where(proper, lo, -1.0))
+        hi = np.where(rev, np.pi, np.where(proper, hi, 1.0))
     n = robot.n
     q = rng.uniform(lo, hi, (samples, n))
     qd = rng.uniform(-v, v, (samples, n))
@@ -134,8 +162,10 @@ def base_parameters(robot, *, samples: int = 60, tol: float = 1e-9, seed=0,
                     armature: bool = False, friction: bool = False) -> BaseParameters:
     """The base parameters of ``robot``'s regressor, found numerically.
 
-    The regressor is stacked over ``samples`` random motions (:func:`random_motion`) into a
-    ``(samples n, p)`` matrix whose columns are scaled to unit norm (so that the decision
+    The regressor is stacked over ``samples`` random motions over the whole configuration
+    space (:func:`random_motion` with ``within_limits=False``: the base parameters are a
+    property of the kinematic structure, not of the joint limits) into a ``(samples n, p)``
+    matrix whose columns are scaled to unit norm (so that the decision
     does not depend on units). Its rank is the number of diagonal entries of the R factor
     of a QR decomposition with column pivoting (``scipy.linalg.qr(pivoting=True)``) with
     ``|R_kk| > tol |R_00|``. The independent columns are then chosen in the textbook's order
@@ -144,7 +174,7 @@ def base_parameters(robot, *, samples: int = 60, tol: float = 1e-9, seed=0,
     gives another count; ``K`` solves ``Y_I K = Y_D`` in the least-squares sense.
 
     Args:
-        robot: the :class:`~kinedyn.Robot` (numeric parameters).
+        robot: the :class:`~kinedyn.Robot` (numeric parameters), or a built-in model's name.
         samples: number of random configurations (each gives ``n`` rows); at least
             ``ceil(p / n) + 1``.
         tol: relative rank tolerance, in ``(0, 1)``: a column whose part orthogonal to the
@@ -152,12 +182,16 @@ def base_parameters(robot, *, samples: int = 60, tol: float = 1e-9, seed=0,
             ``1e-9`` sits far from both round-off (``1e-15``) and the smallest
             independent direction of the built-in robots (``0.2`` of the largest, with
             columns scaled to unit norm).
-        seed: seed of the random motions.
+        seed: seed of the random motions: None, an int >= 0 or a numpy Generator.
         armature, friction: include the rotor-inertia and viscous/Coulomb friction columns
             (order of :func:`kinedyn.regressor`).
 
     Returns:
         :class:`BaseParameters`.
+
+    Raises:
+        ArgumentError: naming ``robot``, ``samples``, ``tol``, ``seed``, ``armature`` or
+            ``friction``.
 
     >>> import kinedyn as kd
     >>> bp = base_parameters(kd.models.planar2r())
@@ -166,15 +200,20 @@ def base_parameters(robot, *, samples: int = 60, tol: float = 1e-9, seed=0,
     >>> bp.names[0]          # link frame 1 sits on joint 2: MX1 = m1 (lc1 - l1)
     'MX1 + 1·m1 + 1·m2'
     """
+    robot = as_robot(robot)
+    for name, flag in (("armature", armature), ("friction", friction)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise ArgumentError(name, flag, f"needs True or False, given {flag!r:.60}")
+    armature, friction = bool(armature), bool(friction)
     n = robot.n
     p = 10 * n + (n if armature else 0) + (2 * n if friction else 0)
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or \
             samples * n < p:
         raise ArgumentError("samples", samples, f"needs an integer with samples * n >= {p} "
                             f"(the number of parameters), given {samples!r}")
-    if not (isinstance(tol, (int, float)) and 0.0 < tol < 1.0):
+    if not (isinstance(tol, (int, float)) and not isinstance(tol, bool) and 0.0 < tol < 1.0):
         raise ArgumentError("tol", tol, f"needs a number in (0, 1), given {tol!r}")
-    q, qd, qdd = random_motion(robot, int(samples), seed)
+    q, qd, qdd = random_motion(robot, int(samples), seed, within_limits=False)
     W = _linear.full_regressor(robot, q, qd, qdd, armature, friction).reshape(-1, p)
     rank, independent, d, norms = _select(W, n, tol)
     scale = norms.max()
@@ -192,7 +231,70 @@ def base_parameters(robot, *, samples: int = 60, tol: float = 1e-9, seed=0,
     std = _linear.parameter_names(n, armature, friction)
     names = tuple(_name(regroup[k], independent[k], std) for k in range(rank))
     return BaseParameters(rank, independent, regroup, names, std, float(tol), int(samples),
-                          armature, friction, residual, d)
+                          armature, friction, residual, d, str(robot.name))
+
+
+def check_base(robot, base, armature=None, friction=None) -> BaseParameters:
+    """``base`` if it holds for ``robot`` (and the drive columns asked for); else
+    ArgumentError naming ``base`` and saying what mismatched.
+
+    ``armature`` and ``friction`` are the caller's flags: None leaves them to ``base``; a
+    bool that differs from what ``base`` was computed with is an error (the columns to
+    estimate are ``base``'s, so a flag it cannot honour must not be dropped silently).
+    Then the regrouping itself is checked on fresh random motions of ``robot`` over the
+    whole configuration space: the base columns must be independent and every other
+    column the combination ``Y_D = Y_I K`` that ``base.regroup`` says. This is what a
+    ``base`` of another robot, or one found over a degenerate joint box, fails.
+    """
+    if not isinstance(base, BaseParameters):
+        raise ArgumentError("base", base, "needs the BaseParameters of base_parameters(robot), "
+                            f"given {type(base).__name__}: {base!r:.60}")
+    want = {}
+    for name, flag, has in (("armature", armature, base.armature),
+                            ("friction", friction, base.friction)):
+        if flag is not None and not isinstance(flag, (bool, np.bool_)):
+            raise ArgumentError(name, flag, f"needs True, False or None, given {flag!r:.60}")
+        want[name] = has if flag is None else bool(flag)
+    wrong = [f"{k}={v} was asked but base was computed with {k}={not v}"
+             for k, v in want.items() if v != getattr(base, k)]
+    if wrong:
+        raise ArgumentError("base", base, (
+            f"{'; '.join(wrong)}; pass base=base_parameters(robot, armature="
+            f"{want['armature']}, friction={want['friction']}), or leave the flags out to "
+            "use base's"))
+    n = robot.n
+    p = 10 * n + (n if base.armature else 0) + (2 * n if base.friction else 0)
+    of = f" (computed for {base.robot_name!r})" if base.robot_name else ""
+    if base.size != p or base.regroup.shape[0] != base.rank or \
+            len(base.independent) != base.rank or \
+            np.any((base.independent < 0) | (base.independent >= p)):
+        raise ArgumentError("base", base, (
+            f"base has {base.size} standard parameters{of}, robot {robot.name!r} with {n} "
+            f"joints has {p} (armature={base.armature}, friction={base.friction}): it is "
+            "another robot's; pass base_parameters(robot)"))
+    samples = max(30, -(-p // n) + 2)
+    q, qd, qdd = random_motion(robot, samples, seed=12345, within_limits=False)
+    W = _linear.full_regressor(robot, q, qd, qdd, base.armature, base.friction).reshape(-1, p)
+    scale = max(float(np.abs(W).max(initial=0.0)), 1e-300)
+    WI = W[:, base.independent]
+    norms = np.linalg.norm(WI, axis=0)
+    # Independence on unit-norm columns (a column that never acts stays 0: singular).
+    s = np.linalg.svd(WI / np.where(norms > 0, norms, 1.0), compute_uv=False) \
+        if base.rank else np.ones(1)
+    dependent = base.dependent
+    off = float(np.abs(W[:, dependent] - WI @ base.regroup[:, dependent]).max(initial=0.0)
+                / scale)
+    # Round-off of a right regrouping is ~1e-15 of max |Y|; another robot's is O(1).
+    if off > 1e-6 or s[-1] <= base.tol * s[0]:
+        why = (f"its base columns are not independent for this robot (smallest singular "
+               f"value {s[-1] / s[0]:.2g} of the largest)" if off <= 1e-6 else
+               f"its regrouping does not hold for this robot (max |Y_D - Y_I K| = {off:.2g} "
+               "of max |Y|)")
+        raise ArgumentError("base", base, (
+            f"base ({base.rank} base parameters{of}) does not fit robot {robot.name!r}: "
+            f"{why}; it was computed for another robot or other kinematics; pass "
+            "base_parameters(robot)"))
+    return base
 
 
 def _select(W: np.ndarray, n: int, tol: float):
