@@ -9,6 +9,7 @@ import numpy as np
 
 from kinedyn._call import broadcast
 from kinedyn._validate import joint_array
+from kinedyn.errors import ShapeError
 from kinedyn.dynamics.regressor import (kinetic_energy_regressor, motor_parameters,
                                         potential_energy_regressor, regressor)
 
@@ -44,10 +45,20 @@ def energy_regressor(robot, q, qd) -> np.ndarray:
     return kinetic_energy_regressor(robot, q, qd) + potential_energy_regressor(robot, q)
 
 
-def samples(robot, names, *xs):
-    """Validated ``(N, n)`` float arrays of the given ``(..., n)`` arguments, broadcast."""
+def samples(robot, names, *xs, measured=()):
+    """Validated ``(N, n)`` float arrays of the given ``(..., n)`` arguments, broadcast.
+
+    The arguments named in ``measured`` (the torques) are data, one row per sample: they
+    must already have the batch shape of all the arguments broadcast, as broadcasting one
+    torque over many motions would invent measurements (ShapeError naming it)."""
     ys = [joint_array(x, robot.n, name) for x, name in zip(xs, names)]
-    _, flat = broadcast(ys, names)
+    shape, flat = broadcast(ys, names)
+    for y, name in zip(ys, names):
+        if name in measured and y.shape[:-1] != shape:
+            raise ShapeError(name, f"{shape + (robot.n,)}", y.shape,
+                             f"one measured {name} per sample, the shape of the motions "
+                             f"({', '.join(k for k in names if k not in measured)}) "
+                             f"broadcast; {name} is not broadcast")
     for x, name in zip(flat, names):
         if not np.all(np.isfinite(x)):
             from kinedyn._validate import not_finite

@@ -20,13 +20,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from kinedyn._call import as_robot
+from kinedyn._validate import not_finite
 from kinedyn.errors import ArgumentError, ShapeError
 from kinedyn.identification import _linear
-from kinedyn.identification.base import BaseParameters, base_parameters
+from kinedyn.identification.base import BaseParameters, base_parameters, check_base
 
-__all__ = ["IdentificationResult", "identify", "identify_energy", "METHODS"]
+__all__ = ["IdentificationResult", "identify", "identify_energy", "METHODS", "POOR_FIT"]
 
 METHODS = ("ols", "wls", "physical")
+
+# A fit whose residual RMS exceeds this fraction of the torques' is reported unsuccessful.
+POOR_FIT = 0.3
 
 
 @dataclass(frozen=True)
@@ -37,10 +42,14 @@ class IdentificationResult:
         method: ``"ols"``, ``"wls"``, ``"physical"`` or ``"energy"``.
         theta_base: ``(p_b,)`` the base parameters ``β`` (see ``base.names``).
         std: ``(p_b,)`` their standard deviations, the square roots of the diagonal of
-            ``cov = σ² (WᵀW)⁻¹`` with ``σ²`` estimated from the residuals (for ``"wls"``
-            the whitened residuals; for ``"physical"`` those of the unconstrained estimate,
-            which the constraint leaves unchanged when the truth is well inside it).
-        cov: ``(p_b, p_b)`` covariance of ``theta_base``.
+            ``cov``.
+        cov: ``(p_b, p_b)`` covariance of ``theta_base``: ``A Σ Aᵀ`` with ``A`` the
+            (weighted) least-squares map from the torques to ``β`` and ``Σ`` the diagonal
+            of each row's joint noise ``σ_j²`` (``sigma``), so that joints with different
+            noise levels are each counted at their own (for ``"wls"`` with weights
+            ``1/σ_j`` it is ``(Wᵀ Σ⁻¹ W)⁻¹``; for ``"physical"`` that of the
+            unconstrained estimate, which the constraint leaves unchanged when the truth
+            is well inside it; for ``"energy"`` one ``σ²`` of the energy residuals).
         residual: ``(N, n)`` torque residuals ``τ − Y_b β`` [N m or N] (for ``"energy"``:
             ``(N_windows,)`` energy residuals [J]).
         sigma: ``(n,)`` estimated noise standard deviation per joint (``"energy"``: one).
@@ -48,7 +57,10 @@ class IdentificationResult:
         base: the :class:`~kinedyn.identification.BaseParameters`.
         theta: ``(p,)`` a full physically consistent ``θ`` (method ``"physical"``), which
             :meth:`kinedyn.Robot.with_inertial_parameters` accepts; else None.
-        success: whether the estimate is usable.
+        success: whether the estimate is usable: False if a solver failed, or if the fit
+            is poor (the residual over ``POOR_FIT`` = 30 % of the torques, RMS over all
+            rows: the model explains less than 91 % of their energy, which points at a
+            wrong model, missing friction columns or wrong units rather than at noise).
         message: what happened.
         samples: number of samples (windows for ``"energy"``) used.
         robot: the robot whose kinematics :meth:`predict` uses.
@@ -131,18 +143,66 @@ def _rank_error(name, rows, pb, s, rcond):
         "(kinedyn.identification.fourier_excitation)"))
 
 
+def _base(robot, base, armature, friction) -> BaseParameters:
+    """The base parameters to estimate: ``base`` checked against ``robot`` and the flags
+    (:func:`~kinedyn.identification.base.check_base`), or computed with the flags."""
+    if base is not None:
+        return check_base(robot, base, armature, friction)
+    for name, flag in (("armature", armature), ("friction", friction)):
+        if flag is not None and not isinstance(flag, (bool, np.bool_)):
+            raise ArgumentError(name, flag, f"needs True, False or None, given {flag!r:.60}")
+    return base_parameters(robot, armature=bool(armature), friction=bool(friction))
+
+
+def _nonzero_torques(tau: np.ndarray) -> None:
+    if not np.any(tau):
+        raise ArgumentError("tau", "all zeros", (
+            f"every one of the {tau.size} torques is 0: they carry no information on the "
+            "parameters (a torque sensor not read?)"))
+
+
+def _sandwich(Vt, s, U, rows_scale) -> np.ndarray:
+    """``A diag(rows_scale²) Aᵀ`` with ``A = V S⁻¹ Uᵀ`` (the least-squares map of an
+    SVD ``W = U S Vᵀ``): the covariance of ``β = A y`` when the rows of ``y`` are
+    independent with standard deviations ``rows_scale``."""
+    G = (Vt.T / s) @ (U.T * rows_scale[None, :])
+    return G @ G.T
+
+
+def _joint_sigma(r: np.ndarray, pb: int) -> np.ndarray:
+    """``(n,)`` per-joint residual standard deviations, each joint charged its share
+    ``p_b / n`` of the fitted degrees of freedom."""
+    N, n = r.shape
+    dof = N - pb / n
+    return np.sqrt(np.sum(r * r, axis=0) / dof) if dof > 0 else \
+        np.full(n, np.sqrt(float(np.sum(r * r)) / max(r.size - pb, 1)))
+
+
+def _fit_quality(r: np.ndarray, tau: np.ndarray) -> tuple[bool, str]:
+    """``(good, note)``: whether the residual RMS is within ``POOR_FIT`` of the torques'."""
+    size, miss = float(np.linalg.norm(tau)), float(np.linalg.norm(r))
+    rel = miss / size if size > 0 else (0.0 if miss == 0 else np.inf)
+    if rel <= POOR_FIT:
+        return True, f"; residual {100 * rel:.3g} % of the torques (RMS)"
+    return False, (f"; poor fit: the residual is {100 * rel:.3g} % of the torques (RMS), over "
+                   f"{100 * POOR_FIT:g} %: the model does not explain the data (the robot's "
+                   "kinematics, missing armature or friction columns, units or filtering), "
+                   "or the torques are mostly noise")
+
+
 def identify(robot, q, qd, qdd, tau, *, method: str = "ols", weights=None,
-             base: BaseParameters | None = None, armature: bool = False,
-             friction: bool = False, rcond: float = 1e-10, prior=None,
+             base: BaseParameters | None = None, armature: bool | None = None,
+             friction: bool | None = None, rcond: float = 1e-10, prior=None,
              regularization: float = 1e-6, margin: float = 1e-6) -> IdentificationResult:
     """Estimate the base parameters from motions and torques, ``τ = Y_b(q, q̇, q̈) β + noise``.
 
     Args:
-        robot: the :class:`~kinedyn.Robot` (its kinematics; its inertial parameters serve
-            only as the prior of ``method="physical"``).
+        robot: the :class:`~kinedyn.Robot`, or a built-in model's name (its kinematics;
+            its inertial parameters serve only as the prior of ``method="physical"``).
         q: ``(N, n)`` [rad or m] (any ``(..., n)`` batch; it is flattened); qd ``(..., n)``
-            [rad/s or m/s]; qdd ``(..., n)`` [rad/s² or m/s²]; tau ``(..., n)`` [N m or N]
-            measured torques; all broadcast together. See the module docstring for the
+            [rad/s or m/s]; qdd ``(..., n)`` [rad/s² or m/s²], broadcast together; tau
+            [N m or N] the measured torques, one per sample: the motions' broadcast shape
+            (it is not broadcast). See the module docstring for the
             filtering noisy ``q̇``, ``q̈`` need.
         method: ``"ols"`` ordinary least squares; ``"wls"`` weighted least squares, each
             joint's rows weighted by ``1/σ_j`` with ``σ_j`` the residual standard deviation
@@ -153,20 +213,31 @@ def identify(robot, q, qd, qdd, tau, *, method: str = "ols", weights=None,
         weights: ``(n,)`` positive per-joint weights (``1/σ_j``) for ``"wls"`` and
             ``"physical"``; estimated from the data when None.
         base: the :class:`BaseParameters` to estimate (computed if None, with ``armature``
-            and ``friction``).
-        armature, friction: also estimate rotor inertias and viscous/Coulomb friction.
+            and ``friction``); checked against ``robot`` (ArgumentError naming ``base`` if
+            its regrouping does not hold for this robot).
+        armature, friction: also estimate rotor inertias and viscous/Coulomb friction
+            (None: as ``base`` says, else False; with a ``base`` computed otherwise:
+            ArgumentError naming ``base``).
         rcond: the estimate fails (``ArgumentError`` naming ``q``) if the base regressor's
             smallest singular value is below ``rcond`` times its largest.
-        prior: ``(p,)`` full parameters the physical estimate stays near in the directions
-            the data cannot see (default: the robot's own, with its drive parameters).
-        regularization: weight ``λ`` of ``‖θ − prior‖²`` relative to the normalised data
-            term (``"physical"``).
-        margin: the LMI is ``J_i ⪰ margin · 1`` [kg m²], so the result passes the strict
+        prior: ``(p,)`` finite full parameters the physical estimate stays near in the
+            directions the data cannot see (default: the robot's own, with its drive
+            parameters).
+        regularization: weight ``λ >= 0`` of ``‖θ − prior‖²`` relative to the normalised
+            data term (``"physical"``).
+        margin: the LMI is ``J_i ⪰ margin · 1`` [kg m²], ``margin >= 0``, so the result
+            passes the strict
             checks of :meth:`~kinedyn.Robot.with_inertial_parameters` despite solver
             round-off.
 
     Returns:
-        :class:`IdentificationResult`.
+        :class:`IdentificationResult`; ``success`` is False on a poor fit (see there).
+
+    Raises:
+        ShapeError: naming ``q``, ``qd``, ``qdd``, ``tau``, ``weights`` or ``prior``.
+        ArgumentError: naming ``method``, ``base``, ``armature``, ``friction``, ``rcond``,
+            ``weights``, ``regularization``, ``margin``, ``tau`` (all zero) or ``q`` (the
+            data do not determine the base parameters).
 
     >>> import kinedyn as kd
     >>> arm = kd.models.planar2r()
@@ -175,12 +246,12 @@ def identify(robot, q, qd, qdd, tau, *, method: str = "ols", weights=None,
     >>> bool(np.allclose(res.theta_base, res.base(arm.inertial_parameters())))
     True
     """
+    robot = as_robot(robot)
     _check_method(method)
-    flat = _linear.samples(robot, ("q", "qd", "qdd", "tau"), q, qd, qdd, tau)
+    flat = _linear.samples(robot, ("q", "qd", "qdd", "tau"), q, qd, qdd, tau,
+                           measured=("tau",))
     fq, fqd, fqdd, ftau = flat
     N, n = fq.shape
-    bp = base if base is not None else base_parameters(robot, armature=armature,
-                                                       friction=friction)
     if not isinstance(rcond, float) or not 0.0 < rcond < 1.0:
         raise ArgumentError("rcond", rcond, f"needs a float in (0, 1), given {rcond!r}")
     if weights is not None:
@@ -192,59 +263,71 @@ def identify(robot, q, qd, qdd, tau, *, method: str = "ols", weights=None,
             raise ShapeError("weights", f"({n},)", w.shape)
         if not np.all(np.isfinite(w) & (w > 0)):
             raise ArgumentError("weights", weights, "needs positive finite per-joint weights")
+    if method == "physical":
+        for name, value in (("regularization", regularization), ("margin", margin)):
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer,
+                                                                 np.floating)) \
+                    or not 0.0 <= value < np.inf:
+                raise ArgumentError(name, value, f"needs a finite number >= 0, given "
+                                    f"{value!r:.60}")
+    bp = _base(robot, base, armature, friction)
     pb = bp.rank
     rows = N * n
     if rows <= pb:
         raise _rank_error("q", rows, pb, np.array([1.0, 0.0]), rcond)
+    prior_ = None
+    if method == "physical":
+        prior_ = (_linear.extended_parameters(robot, bp.armature, bp.friction)
+                  if prior is None else np.asarray(prior, dtype=float))
+        if prior_.shape != (bp.size,):
+            raise ShapeError("prior", f"({bp.size},)", prior_.shape)
+        if not np.all(np.isfinite(prior_)):
+            raise not_finite("prior", prior_)
     Y = _linear.full_regressor(robot, fq, fqd, fqdd, bp.armature, bp.friction)
     Yb = Y[..., bp.independent]                                  # (N, n, p_b)
     sol, s = _solve(Yb.reshape(rows, pb), ftau.ravel(), rcond)
     if sol is None:
         raise _rank_error("q", rows, pb, s, rcond)
-    beta, cov0, U, Vt = sol
+    _nonzero_torques(ftau)
+    beta, _, U, Vt = sol
     r = ftau - Yb @ beta
-    dof = rows - pb
-    sigma2 = float(np.sum(r * r)) / dof
-    cond = float(s[0] / s[-1])
-    sig_j = np.sqrt(np.sum(r * r, axis=0) / (N - pb / n)) if N > pb / n else \
-        np.full(n, np.sqrt(sigma2))
-    cov = sigma2 * cov0
+    sig_j = _joint_sigma(r, pb)
+    w_rows = np.ones(rows)
     message = f"ordinary least squares over {N} samples"
     if method in ("wls", "physical"):
         if weights is None:
-            floor = 1e-12 * max(float(np.abs(ftau).max()), 1e-300)
-            w = 1.0 / np.maximum(sig_j, floor)
+            # Only the ratios of the weights matter; a joint fitted exactly (σ_j = 0, or
+            # round-off) gets 1e12 times the weight of the noisiest, not infinity.
+            top = float(sig_j.max())
+            w = top / np.maximum(sig_j, 1e-12 * top) if top > 0 else np.ones(n)
+        w_rows = np.tile(w, N)
         Ww = (Yb * w[:, None]).reshape(rows, pb)
         solw, s = _solve(Ww, (ftau * w).ravel(), rcond)
         if solw is None:
             raise _rank_error("q", rows, pb, s, rcond)
-        beta, cov0, U, Vt = solw
+        beta, _, U, Vt = solw
         r = ftau - Yb @ beta
-        rw = r * w
-        cov = (float(np.sum(rw * rw)) / dof) * cov0
-        cond = float(s[0] / s[-1])
-        sig_j = np.sqrt(np.sum(r * r, axis=0) / (N - pb / n)) if N > pb / n else sig_j
+        sig_j = _joint_sigma(r, pb)
         message = (f"weighted least squares over {N} samples, joint weights "
                    f"{'given' if weights is not None else 'from the residuals'}")
+    cond = float(s[0] / s[-1])
+    # β = V S⁻¹ Uᵀ diag(w) τ: each row's noise counted at its own joint's level.
+    cov = _sandwich(Vt, s, U, w_rows * np.tile(sig_j, N))
     theta, success = None, True
     if method == "physical":
         from kinedyn.identification import physical
 
-        prior_ = (_linear.extended_parameters(robot, bp.armature, bp.friction)
-                  if prior is None else np.asarray(prior, dtype=float))
-        if prior_.shape != (bp.size,):
-            raise ShapeError("prior", f"({bp.size},)", prior_.shape)
         A, b = s[:, None] * Vt, U.T @ (ftau * w).ravel()
         theta, status, solver = physical.solve_consistent(
-            A, b, bp.regroup, n, prior=prior_, regularization=regularization, margin=margin,
-            drive=slice(10 * n, bp.size))
+            A, b, bp.regroup, n, prior=prior_, regularization=float(regularization),
+            margin=float(margin), drive=slice(10 * n, bp.size))
         if theta is None:
             success = False
             message = f"the semidefinite program failed ({status})"
         else:
             beta = bp(theta)
             r = ftau - Yb @ beta
-            sig_j = np.sqrt(np.sum(r * r, axis=0) / (N - pb / n)) if N > pb / n else sig_j
+            sig_j = _joint_sigma(r, pb)
             try:
                 robot.with_inertial_parameters(theta[:10 * n])
                 message = (f"physically consistent least squares over {N} samples "
@@ -252,13 +335,15 @@ def identify(robot, q, qd, qdd, tau, *, method: str = "ols", weights=None,
             except ValueError as exc:
                 success = False
                 message = f"the solver's θ is not accepted ({exc})"
+    good, note = _fit_quality(r, ftau)
+    success, message = success and good, message + note
     std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     return IdentificationResult(method, beta, std, cov, r, sig_j, cond, bp, theta, success,
                                 message, N, robot)
 
 
 def identify_energy(robot, t, q, qd, tau, *, window: int = 20, base: BaseParameters | None
-                    = None, armature: bool = False, friction: bool = False,
+                    = None, armature: bool | None = None, friction: bool | None = None,
                     rcond: float = 1e-10) -> IdentificationResult:
     """Estimate the base parameters from the energy balance, with no accelerations.
 
@@ -274,17 +359,20 @@ def identify_energy(robot, t, q, qd, tau, *, window: int = 20, base: BaseParamet
     the filtering of the module docstring if it comes from noisy positions.
 
     Args:
-        robot: the :class:`~kinedyn.Robot`.
+        robot: the :class:`~kinedyn.Robot`, or a built-in model's name.
         t: ``(N,)`` increasing sample times [s].
-        q, qd, tau: ``(N, n)`` positions, velocities and torques at those times.
+        q, qd, tau: ``(N, n)`` positions, velocities and torques at those times (``tau``
+            one per sample, not broadcast).
         window: sampling intervals per window (>= 1); windows do not overlap.
         base, armature, friction, rcond: as in :func:`identify`.
 
     Returns:
         :class:`IdentificationResult` with ``method="energy"``, residuals in joules and
-        ``predict`` giving torques as for the other methods.
+        ``predict`` giving torques as for the other methods; ``success`` is False when
+        the residual RMS exceeds ``POOR_FIT`` of the windows' work.
     """
-    fq, fqd, ftau = _linear.samples(robot, ("q", "qd", "tau"), q, qd, tau)
+    robot = as_robot(robot)
+    fq, fqd, ftau = _linear.samples(robot, ("q", "qd", "tau"), q, qd, tau, measured=("tau",))
     N, n = fq.shape
     t = np.asarray(t, dtype=float)
     if t.shape != (N,):
@@ -293,8 +381,9 @@ def identify_energy(robot, t, q, qd, tau, *, window: int = 20, base: BaseParamet
         raise ShapeError("t", f"({N},)", t.shape, "times must be finite and increasing")
     if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
         raise ArgumentError("window", window, f"needs an integer >= 1, given {window!r}")
-    bp = base if base is not None else base_parameters(robot, armature=armature,
-                                                       friction=friction)
+    if not isinstance(rcond, float) or not 0.0 < rcond < 1.0:
+        raise ArgumentError("rcond", rcond, f"needs a float in (0, 1), given {rcond!r}")
+    bp = _base(robot, base, armature, friction)
     ends = np.arange(0, N, int(window))
     if len(ends) < 2:
         raise _rank_error("q", 0, bp.rank, np.array([1.0, 0.0]), rcond)
@@ -324,12 +413,15 @@ def identify_energy(robot, t, q, qd, tau, *, window: int = 20, base: BaseParamet
     sol, s = _solve(W, work, rcond)
     if sol is None:
         raise _rank_error("q", rows, pb, s, rcond)
+    _nonzero_torques(ftau)
     beta, cov0, _, _ = sol
     r = work - W @ beta
     sigma2 = float(r @ r) / (rows - pb)
     cov = sigma2 * cov0
     std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    good, note = _fit_quality(r, work)
+    note = note.replace("of the torques", "of the work")
     return IdentificationResult("energy", beta, std, cov, r, np.array([np.sqrt(sigma2)]),
-                                float(s[0] / s[-1]), bp, None, True,
-                                f"energy balance over {rows} windows of {window} intervals",
-                                rows, robot)
+                                float(s[0] / s[-1]), bp, None, good,
+                                f"energy balance over {rows} windows of {window} intervals"
+                                + note, rows, robot)
