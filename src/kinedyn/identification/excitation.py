@@ -17,9 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kinedyn._call import as_robot
 from kinedyn.errors import ArgumentError, ShapeError
 from kinedyn.identification import _linear
-from kinedyn.identification.base import BaseParameters, _limits, base_parameters
+from kinedyn.identification.base import (BaseParameters, _limits, _rng, base_parameters,
+                                         check_base)
 
 __all__ = ["FourierExcitation", "fourier_excitation", "excitation_limits"]
 
@@ -105,9 +107,40 @@ def excitation_limits(robot, margin: float = 0.05):
     limits shrunk by ``margin`` of their range at each end, the velocity limits (or the
     defaults of :func:`~kinedyn.identification.base.random_motion`: 2 rad/s, 1 m/s) and
     acceleration bounds (models carry none: 10 rad/s², 5 m/s²)."""
-    lo, hi, v, acc = _limits(robot)
+    lo, hi, v, acc = _limits(as_robot(robot))
     span = hi - lo
     return lo + margin * span, hi - margin * span, v, acc
+
+
+def _check_limits(robot, limits, n: int):
+    """``(lower, upper, qd_max, qdd_max)`` as four ``(n,)`` float arrays that bound a
+    path: ArgumentError naming ``limits`` (and the joint) otherwise."""
+    given = limits is not None
+    if given:
+        try:
+            parts = [np.asarray(x, dtype=float) for x in limits]
+        except (TypeError, ValueError):
+            parts = []
+        if len(parts) != 4 or any(x.shape != (n,) for x in parts):
+            raise ArgumentError("limits", limits, f"needs (lower, upper, qd_max, qdd_max), "
+                                f"each ({n},), given {limits!r:.80}")
+    else:
+        parts = excitation_limits(robot)
+    lo, hi, vmax, amax = parts
+    names = [j.name for j in robot.joints]
+    for i in range(n):
+        what = None
+        if not (np.isfinite(lo[i]) and np.isfinite(hi[i]) and lo[i] < hi[i]):
+            what = f"lower {lo[i]:.6g} and upper {hi[i]:.6g} need finite lower < upper"
+        elif not (vmax[i] > 0 and amax[i] > 0):  # NaN fails too
+            what = (f"qd_max {vmax[i]:.6g} and qdd_max {amax[i]:.6g} need to be > 0 (the "
+                    "sufficient bounds scale the path into the box by them)")
+        if what is not None:
+            how = "" if given else (" (the model's limits; a joint with lower == upper "
+                                    "cannot move: pass limits=(lower, upper, qd_max, qdd_max))")
+            raise ArgumentError("limits", limits, f"joint {i + 1} ({names[i]!r}): {what}"
+                                + how)
+    return lo, hi, vmax, amax
 
 
 def fourier_excitation(robot, *, period: float = 10.0, harmonics: int = 5,
@@ -127,19 +160,30 @@ def fourier_excitation(robot, *, period: float = 10.0, harmonics: int = 5,
     of ``W`` as it is (in SI units), the usual figure of merit.
 
     Args:
-        robot: the :class:`~kinedyn.Robot`.
+        robot: the :class:`~kinedyn.Robot`, or a built-in model's name.
         period: ``T`` [s], > 0.
         harmonics: ``L`` >= 1.
-        samples: instants per period for the condition number.
+        samples: instants per period for the condition number: at least ``2 L + 1``
+            (fewer alias the harmonics) and more than ``p_b / n`` (fewer rows than base
+            parameters make ``W`` singular).
         optimize: False returns the random starting point (its ``cond`` is still reported).
         max_iter: optimiser iterations (each costs ``2 n L + n + 1`` regressor stacks).
-        seed: seed of the starting point.
-        base: the :class:`BaseParameters` (computed if None).
-        limits: ``(lower, upper, qd_max, qdd_max)`` overriding :func:`excitation_limits`.
+        seed: seed of the starting point (None, an int >= 0 or a numpy Generator).
+        base: the :class:`BaseParameters` (computed if None; checked against ``robot``),
+            with its armature and friction columns if it has them.
+        limits: ``(lower, upper, qd_max, qdd_max)`` overriding :func:`excitation_limits`:
+            each ``(n,)``, finite ``lower < upper``, ``qd_max > 0`` and ``qdd_max > 0``
+            (the sufficient bounds need all four to keep the path in the box). Needed
+            for a joint whose model limits have zero width (``lower == upper``, as URDFs
+            that leave their limits at 0 say).
         callback: called with the current coefficients after each iteration (progress).
 
     Returns:
         :class:`FourierExcitation`.
+
+    Raises:
+        ArgumentError: naming ``robot``, ``period``, ``harmonics``, ``samples``,
+            ``max_iter``, ``seed``, ``base`` or ``limits``.
 
     >>> import kinedyn as kd
     >>> ex = fourier_excitation(kd.models.planar2r(), max_iter=5)
@@ -156,13 +200,17 @@ def fourier_excitation(robot, *, period: float = 10.0, harmonics: int = 5,
                              ("max_iter", max_iter, 0)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise ArgumentError(name, value, f"needs an integer >= {low}, given {value!r}")
+    robot = as_robot(robot)
     n, L = robot.n, int(harmonics)
-    lo, hi, vmax, amax = (np.asarray(x, dtype=float) for x in
-                          (limits if limits is not None else excitation_limits(robot)))
-    if any(x.shape != (n,) for x in (lo, hi, vmax, amax)) or np.any(hi <= lo):
-        raise ArgumentError("limits", limits, f"needs (lower, upper, qd_max, qdd_max), each "
-                            f"({n},), with lower < upper")
-    bp = base if base is not None else base_parameters(robot)
+    lo, hi, vmax, amax = _check_limits(robot, limits, n)
+    rng = _rng(seed)
+    bp = check_base(robot, base) if base is not None else base_parameters(robot)
+    least = max(2 * L + 1, bp.rank // n + 1)
+    if samples < least:
+        raise ArgumentError("samples", samples, (
+            f"needs at least {least} instants per period ({2 * L + 1} = 2 L + 1 for "
+            f"{L} harmonics, and more than p_b / n = {bp.rank}/{n} so that W has more "
+            f"rows than base parameters), given {samples}"))
     omega = 2.0 * np.pi / period
     t = np.arange(samples) * (period / samples)
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
@@ -173,7 +221,8 @@ def fourier_excitation(robot, *, period: float = 10.0, harmonics: int = 5,
     def cond(x):
         ex = FourierExcitation(period, *unpack(x))
         q, qd, qdd = ex(t)
-        W = _linear.full_regressor(robot, q, qd, qdd)[..., bp.independent].reshape(-1, bp.rank)
+        W = _linear.full_regressor(robot, q, qd, qdd, bp.armature, bp.friction)
+        W = W[..., bp.independent].reshape(-1, bp.rank)
         return _cond(W)
 
     def project(x):
@@ -191,7 +240,6 @@ def fourier_excitation(robot, *, period: float = 10.0, harmonics: int = 5,
         c = cond(project(x))
         return np.log(c) if np.isfinite(c) else 1e3
 
-    rng = np.random.default_rng(seed)
     a0, b0 = rng.normal(size=(2, n, L)) / np.arange(1, L + 1)
     x0 = np.concatenate([mid, a0.ravel(), b0.ravel()])
     # Scale the coefficients so that the tightest of the three bounds is used at 50 %.
