@@ -85,7 +85,7 @@ def test_zero_width_limits_do_not_hide_base_parameters(source):
 
 
 def test_base_parameters_match_an_independent_rank_on_the_built_in_arms():
-    for name in ("planar2r", "planar3r", "scara"):
+    for name in ("planar2r", "planar3r", "scara", "stanford", "puma560"):
         robot = kd.models.load(name)
         assert base_parameters(robot).rank == _torus_rank(robot), name
 
