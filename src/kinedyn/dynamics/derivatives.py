@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from kinedyn._call import numeric
+from kinedyn._call import _out, numeric
 from kinedyn.dynamics import _derivative_kernels as D
 from kinedyn.errors import ModelError
 
@@ -306,7 +306,7 @@ def forward_dynamics_derivatives(robot, q: ArrayLike, qd: ArrayLike, tau: ArrayL
 
 
 def linearize(robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, armature: bool = False,
-              friction: bool = False) -> Linearization:
+              friction: bool = False, out=None) -> Linearization:
     """The state-space linearisation ``(A, B)`` of the robot's dynamics at ``(q, qd, tau)``.
 
     With the state ``x = [q; qd]`` and ``xdot = [qd; FD(q, qd, tau)]``
@@ -322,13 +322,17 @@ def linearize(robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, armature: b
         qd: ``(..., n)`` joint velocities [rad/s or m/s].
         tau: ``(..., n)`` joint torques [N m] or forces [N]; the three broadcast.
         armature, friction: the flags of :func:`kinedyn.forward_dynamics`.
+        out: optional ``(..., 2n, 3n)`` float64 C-contiguous array to write ``[A | B]``
+            into; the result's fields are its views ``out[..., :2n]`` and ``out[..., 2n:]``.
 
     Returns:
         :class:`Linearization` ``(A, B)``: ``A`` ``(..., 2n, 2n)``, ``B`` ``(..., 2n, n)``,
-        rows and columns ordered ``[q; qd]``.
+        rows and columns ordered ``[q; qd]``; views of one ``(..., 2n, 3n)`` array
+        ``[A | B]``, as ``out=`` takes it.
 
     Raises:
-        ShapeError: a wrong last dimension, batch shapes that do not broadcast, or NaN/inf.
+        ShapeError: a wrong last dimension, batch shapes that do not broadcast, NaN/inf, or
+            an ``out`` of the wrong shape, dtype or layout.
         ModelError: ``M`` is singular, naming the joint.
 
     The upright planar arm, stabilised by LQR (``scipy.linalg.solve_continuous_are``):
@@ -350,11 +354,11 @@ def linearize(robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, armature: b
     d = forward_dynamics_derivatives(robot, q, qd, tau, armature=armature,
                                      friction=friction)
     n = d.Minv.shape[-1]
-    batch = d.Minv.shape[:-2]
-    A = np.zeros(batch + (2 * n, 2 * n))
-    B = np.zeros(batch + (2 * n, n))
-    A[..., :n, n:] = np.eye(n)
-    A[..., n:, :n] = d.dqdd_dq
-    A[..., n:, n:] = d.dqdd_dqd
-    B[..., n:, :] = d.Minv
-    return Linearization(A, B)
+    # one array [A | B], as the other tuple results are views of one stacked array
+    AB = _out(out, d.Minv.shape[:-2] + (2 * n, 3 * n))
+    AB[..., :n, :] = 0.0
+    AB[..., :n, n:2 * n] = np.eye(n)
+    AB[..., n:, :n] = d.dqdd_dq
+    AB[..., n:, n:2 * n] = d.dqdd_dqd
+    AB[..., n:, 2 * n:] = d.Minv
+    return Linearization(AB[..., :2 * n], AB[..., 2 * n:])
