@@ -10,9 +10,15 @@ __all__ = ["PropertyEntry", "PropertyReport", "METHODS"]
 METHODS = ("exact", "bound", "sampled")
 
 
+def _float(v):
+    return None if v is None else float(v)
+
+
 def _num(v) -> str:
     if v is None:
         return "-"
+    if isinstance(v, str):
+        return v
     if isinstance(v, float) and not math.isfinite(v):
         return str(v)
     return f"{v:.6g}"
@@ -28,14 +34,18 @@ class PropertyEntry:
         holds: True when the property was shown (by the method below) to hold.
         method: ``"exact"``, ``"bound"`` (a rigorous bound over the joint space) or
             ``"sampled"`` (checked on samples only), the strongest that applies.
-        estimate: constant name → value found by sampling plus local refinement.
+        estimate: constant name → value found by sampling plus local refinement, or None
+            for a constant that is not available (see ``unavailable``).
         bound: constant name → rigorous bound (upper for maxima, lower for ``alpha`` and
-            ``min_eigenvalue``), or None when no rigorous bound was computed.
+            ``min_eigenvalue``), or None when no rigorous bound was computed (a value None:
+            not available for that constant).
         worst: constant name → ``{"q": [...], "value": v}``, the worst case found
             (``"qd"`` too for the residuals that depend on the velocity).
         note: how the numbers were obtained, and what is left out.
         checked: False when the property could not be checked at all (then ``holds`` is
             False and the note says why).
+        unavailable: constant name → why it has no value (for instance ``alpha`` when ``M``
+            is singular: no ``alpha > 0`` exists); its estimate and bound are None.
     """
 
     number: int
@@ -47,24 +57,25 @@ class PropertyEntry:
     worst: dict
     note: str = ""
     checked: bool = True
+    unavailable: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """A JSON-serializable dict of the entry."""
         return {"number": self.number, "name": self.name, "holds": bool(self.holds),
                 "method": self.method, "checked": bool(self.checked),
-                "estimate": {k: float(v) for k, v in self.estimate.items()},
+                "estimate": {k: _float(v) for k, v in self.estimate.items()},
                 "bound": None if self.bound is None else
-                {k: float(v) for k, v in self.bound.items()},
+                {k: _float(v) for k, v in self.bound.items()},
                 "worst": {k: {kk: (float(vv) if kk == "value" else [float(x) for x in vv])
                               for kk, vv in w.items()} for k, w in self.worst.items()},
-                "note": self.note}
+                "note": self.note, "unavailable": dict(self.unavailable)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "PropertyEntry":
         return cls(int(d["number"]), d["name"], bool(d["holds"]), d["method"],
                    dict(d["estimate"]), None if d["bound"] is None else dict(d["bound"]),
                    {k: dict(v) for k, v in d["worst"].items()}, d.get("note", ""),
-                   bool(d.get("checked", True)))
+                   bool(d.get("checked", True)), dict(d.get("unavailable", {})))
 
     def rows(self) -> list[list[str]]:
         """Table rows: property, holds, constant, estimate, bound, gap, method, worst q."""
@@ -74,7 +85,9 @@ class PropertyEntry:
             est = self.estimate.get(k)
             bnd = None if self.bound is None else self.bound.get(k)
             gap = "-"
-            if est is not None and bnd is not None and est != 0 and math.isfinite(bnd):
+            if k in self.unavailable:
+                est = bnd = "n/a"
+            elif est is not None and bnd is not None and est != 0 and math.isfinite(bnd):
                 gap = f"{abs(bnd - est) / abs(est) * 100:.2g} %"
             w = self.worst.get(k)
             wq = "-" if w is None else "[" + ", ".join(f"{x:.3f}" for x in w["q"]) + "]"
@@ -120,11 +133,30 @@ class PropertyReport:
         return self.holds
 
     def __getitem__(self, number: int) -> PropertyEntry:
-        """The entry of property ``number`` (1 to 6)."""
-        for p in self.properties:
-            if p.number == number:
-                return p
-        raise KeyError(number)
+        """The entry of property ``number`` (1 to 6, SPEC.md's numbering, not a position)."""
+        if not isinstance(number, bool):
+            for p in self.properties:
+                if p.number == number:
+                    return p
+        have = ", ".join(str(p.number) for p in self.properties)
+        raise KeyError(f"no property {number!r}: the report is indexed by property number "
+                       f"({have}); iterate with `for entry in report`")
+
+    def __iter__(self):
+        """The entries in SPEC.md's order (property 1 first)."""
+        return iter(self.properties)
+
+    def __len__(self) -> int:
+        return len(self.properties)
+
+    def __contains__(self, item) -> bool:
+        """``3 in report`` (a property number, as ``report[3]`` takes) or ``entry in
+        report``."""
+        if isinstance(item, PropertyEntry):
+            return item in self.properties
+        if isinstance(item, bool):
+            return False
+        return any(p.number == item for p in self.properties)
 
     def to_dict(self) -> dict:
         """``{"robot": ..., "properties": [entry, ...], ...}``, JSON-serializable."""
