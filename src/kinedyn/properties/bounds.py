@@ -37,7 +37,9 @@ Branch and bound splits the boxes whose bound exceeds the best value found (the 
 refined estimate, or an exact value at a box centre) by more than ``rtol``, each along the
 coordinate that costs it most (its share of the affine spread and of the remainder); the
 bound returned is the largest bound of a box that was settled or left when the budget ran
-out, so it is valid whenever it stops. Round-off is covered by a margin added to ``E``: the
+out, so it is valid whenever it stops. A box keeps the smaller of its own bound and its
+parent's (it lies inside the parent), so the bound never gets worse with a larger budget:
+each level refines the one before, and the budget only decides where it stops. Round-off is covered by a margin added to ``E``: the
 coefficients dropped as zero, plus four times the largest difference between the expansion
 and the compiled kernels at random configurations; the smallest terms (at most 0.2 % of the
 best value in total) also join the margin rather than the sums, which saves time only.
@@ -144,14 +146,19 @@ class TrigPoly:
                         self.shape + (self.n,),
                         self.pad * max(kmax, 1.0))
 
-    def map(self, fn, shape: tuple) -> "TrigPoly":
+    def map(self, fn, shape: tuple, gain: float | None = None) -> "TrigPoly":
         """The polynomial of a linear map ``fn`` of the tensor ``(K, *self.shape) → (K, *shape)``,
-        with the margin scaled by the map's Frobenius gain (estimated on the coefficients)."""
+        with the margin scaled by the map's Frobenius gain: ``gain``, an upper bound of the
+        operator norm ``||fn(E)||_F / ||E||_F`` when the caller knows one, else the largest
+        ratio over the coefficients and at least 2 (enough for maps of norm <= 2, such as
+        the Christoffel symbols' 3/2; a map that amplifies some entries much more than the
+        coefficients show, such as a diagonal scaling, must pass its ``gain``)."""
         c = fn(self.coef.reshape((-1,) + self.shape)).reshape(len(self.coef),
                                                              int(np.prod(shape)))
-        gain = float(np.max(np.sqrt((np.abs(c) ** 2).sum(1)) / np.maximum(self.mag, 1e-300),
-                            initial=1.0))
-        return TrigPoly(self.freqs, c, shape, self.pad * max(gain, 2.0))
+        if gain is None:
+            gain = max(2.0, float(np.max(np.sqrt((np.abs(c) ** 2).sum(1))
+                                         / np.maximum(self.mag, 1e-300), initial=1.0)))
+        return TrigPoly(self.freqs, c, shape, self.pad * float(gain))
 
 
 def fit(fn, n: int, dims, degree: int, shape: tuple, seed: int = 0) -> TrigPoly:
@@ -402,6 +409,11 @@ def branch_and_bound(poly: TrigPoly, fname: str, lower: float, *, factor: float 
     centers = np.zeros((1, n))
     centers[:, dims] = np.pi
     radii = np.full((1, d), np.pi)
+    # the best bound known on each box: a child lies inside its parent, so the parent's
+    # bound holds for it too, and the smaller of the two is kept. Without it a split can
+    # loosen the bound (the children's remainders need not be smaller than the parent's),
+    # and a larger budget could return a worse bound.
+    inherited = np.full(1, np.inf)
     best, best_q = float(lower), None
     settled = -np.inf
     total = 0
@@ -414,7 +426,7 @@ def branch_and_bound(poly: TrigPoly, fname: str, lower: float, *, factor: float 
             outs = [_chunk_task(p) for p in pieces]
         else:
             outs = client.gather(client.map(_chunk_task, pieces, pure=False))
-        upper = np.concatenate([o[0] for o in outs])
+        upper = np.minimum(np.concatenate([o[0] for o in outs]), inherited)
         centre = np.concatenate([o[1] for o in outs])
         split = np.concatenate([o[2] for o in outs])
         total += len(centers)
@@ -445,6 +457,7 @@ def branch_and_bound(poly: TrigPoly, fname: str, lower: float, *, factor: float 
         hi[rows, dims[j]] += half
         centers = np.concatenate([lo, hi])
         radii = np.concatenate([radii, radii])
+        inherited = np.concatenate([upper[keep], upper[keep]])
     bound = max(settled, best)
     bound = bound + 1e-12 * abs(bound) + 1e-300  # round-off of the last comparisons
     return BoundResult(float(bound), best, total, converged, best_q)

@@ -28,6 +28,12 @@ DEFAULT_SAMPLES = 4096
 DEFAULT_BOXES = 15000
 _CHUNK = 512          # configurations per chunk of the sampling pass
 _REFINE_STARTS = 2    # best samples each constant is refined from
+# Without a rigorous proof, M counts as singular (property 1 fails) where a sampled
+# lambda_min(M) <= _SINGULAR_RTOL lambda_max(M): the eigenvalues of the computed M carry an
+# error of a few eps lambda_max (CRBA's round-off, then eigvalsh, both backward stable), so
+# a smaller lambda_min, positive or not, cannot be told from zero. 1e-12 is about 4500 eps,
+# a condition number of 1e12; real arms are far from it (the PUMA 560: about 1e-5).
+_SINGULAR_RTOL = 1e-12
 # The books' entry-wise constants: constant -> (source tensor, factor as a power of n)
 _BOOK = {"beta_book": ("M", 1), "k_M_book": ("D", 2), "k_c_book": ("G", 2), "k_g_book": ("Dg", 1)}
 
@@ -265,20 +271,27 @@ _PLAN = {"beta": ("M", "lmax", 1.0), "alpha": ("M", "neg_lmin", 0.3),
          "k_g_book": ("Dg", "maxabs", 0.5)}
 
 
-def _scaled_alpha(polys, q, boxes, rtol, client) -> tuple[float, B.BoundResult]:
+def _scaled_alpha(polys, q, budget, rtol, client) -> tuple[float, B.BoundResult | None]:
     """A rigorous lower bound of alpha through ``S = D^-1/2 M D^-1/2``, ``D`` the mean
     diagonal of M over the torus: ``M = D^1/2 S D^1/2 >= lambda_min(S) min(D) I``. The
     scaling keeps the light wrist links from being swamped by the remainders of the heavy
-    ones, so that ``lambda_min(S) > 0`` proves M positive definite on the whole torus."""
+    ones, so that ``lambda_min(S) > 0`` proves M positive definite on the whole torus.
+
+    The round-off margin of the expansion scales by the map's Frobenius gain ``max_ij
+    w_i w_j = 1 / min(D)``, so a diagonal entry lost in the round-off of the heavy ones
+    proves nothing. ``(-inf, None)`` (no bound) when a mean diagonal entry is not positive:
+    then ``M_jj(q) = 0`` everywhere (a joint that moves no inertia), M is singular, and
+    there is nothing to scale by."""
     PM = polys["M"]
     n = PM.shape[0]
     zero = np.all(PM.freqs == 0, axis=1)
     diag = np.diagonal(PM.coef[zero].real.sum(0).reshape(n, n)).copy()
+    if not diag.min() > 0:
+        return -np.inf, None
     w = 1.0 / np.sqrt(diag)
-    PS = PM.map(lambda A: A * w[:, None] * w[None, :], (n, n))
+    PS = PM.map(lambda A: A * w[:, None] * w[None, :], (n, n), gain=float(w.max() ** 2))
     lower = -float(np.linalg.eigvalsh(PS(q))[:, 0].min())
-    res = B.branch_and_bound(PS, "neg_lmin", lower, rtol=rtol, budget=max(1, int(0.3 * boxes)),
-                             client=client)
+    res = B.branch_and_bound(PS, "neg_lmin", lower, rtol=rtol, budget=budget, client=client)
     return -res.bound * float(diag.min()), res
 
 
@@ -295,8 +308,10 @@ def _bounds(robot, est, boxes, rtol, client, progress, q) -> tuple[dict, dict]:
         out[key] = -res.bound if key == "alpha" else res.bound
         info[key] = res
         bar is not None and bar.update(1)
-    a_s, info["alpha_scaled"] = _scaled_alpha(polys, q, boxes, rtol, client)
-    out["alpha"] = max(out["alpha"], a_s)
+    a_s, res = _scaled_alpha(polys, q, max(1, int(0.3 * boxes)), rtol, client)
+    if res is not None:
+        info["alpha_scaled"] = res
+        out["alpha"] = max(out["alpha"], a_s)
     bar is not None and bar.update(1)
     bar is not None and bar.close()
     return out, info
@@ -378,6 +393,45 @@ def _domain_note(robot, dom, bnd) -> str:
             "rigorous bounds")
 
 
+def _definiteness(robot, est, worst, a_b) -> tuple[bool, str, bool, str]:
+    """``(symmetric, why M is not positive definite or "", proven on the torus, the words of
+    property 1)``.
+
+    A rigorous lower bound ``a_b > 0`` proves it (its margins cover the round-off of the
+    expansion, and the scaled route of :func:`_scaled_alpha` measures each joint against its
+    own inertia, so a light tip is proven too). Without a proof the samples decide, and
+    they cannot tell ``lambda_min(M) <= _SINGULAR_RTOL lambda_max(M)`` from zero: M is then
+    reported singular to working precision."""
+    alpha, beta = est["alpha"], est["beta"]
+    floor = _SINGULAR_RTOL * abs(beta)
+    words = []
+    symmetric = est["symmetry_residual"] <= 1e-12 * max(1.0, beta)
+    if not symmetric:
+        words.append(f"M is not symmetric: max |M - M^T| = {est['symmetry_residual']:.3g}")
+    if a_b is not None and a_b > 0:
+        words.append(f"lambda_min(M) >= {a_b:.3g} > 0 on the whole torus (rigorous)")
+        if alpha < a_b - 1e-9 * abs(alpha):
+            words.append(f"but a sampled lambda_min(M) = {alpha:.3g} is below that bound: the "
+                         "two routes disagree (a bug)")
+        return symmetric, "", True, "; ".join(words)
+    if not alpha > floor:
+        q = np.asarray(worst["alpha"]["q"], dtype=float)
+        v = np.linalg.eigh(kd.mass_matrix(robot, q))[1][:, 0]
+        j = int(np.argmax(np.abs(v)))
+        why = ("M is not positive definite" if alpha < -floor else
+               "M is singular to working precision")
+        words.append(f"{why}: lambda_min(M) = {alpha:.3g} at q = {np.round(q, 4).tolist()}, "
+                     f"not above {_SINGULAR_RTOL:g} lambda_max(M) (lambda_max = {beta:.3g})"
+                     + ("" if a_b is None else f", and the bound {a_b:.3g} proves nothing")
+                     + f"; its eigenvector {np.round(v, 3).tolist()} is mostly joint "
+                     f"{robot.joints[j].name!r} (does that joint move any inertia?)")
+        return symmetric, why, False, "; ".join(words)
+    words.append(f"positive definite at every sample: lambda_min(M) >= {alpha:.3g} = "
+                 f"{alpha / beta:.2g} lambda_max(M) (singular below {_SINGULAR_RTOL:g})" +
+                 ("" if a_b is None else f"; the bound {a_b:.3g} does not prove it"))
+    return symmetric, "", False, "; ".join(words)
+
+
 def _entries(robot, dom, vals, est, worst, bnd, info) -> list[PropertyEntry]:
     pick = lambda *keys: {k: est[k] for k in keys if k in est}  # noqa: E731
     pickb = lambda *keys: None if bnd is None else {k: bnd[k] for k in keys}  # noqa: E731
@@ -395,26 +449,32 @@ def _entries(robot, dom, vals, est, worst, bnd, info) -> list[PropertyEntry]:
         return True
 
     box = "" if dom.revolute else " (on the limit box)"
-    beta = est["beta"]
-    sym_ok = est["symmetry_residual"] <= 1e-12 * max(1.0, beta)
     a_b = None if bnd is None else bnd["alpha"]
-    pd_proven = a_b is not None and a_b > 0
+    symmetric, singular, pd_proven, note1 = _definiteness(robot, est, worst, a_b)
     e1 = PropertyEntry(
-        1, "M symmetric positive definite", bool(sym_ok and est["alpha"] > 0
-                                                 and consistent("alpha")),
+        1, "M symmetric positive definite",
+        bool(symmetric and not singular and consistent("alpha")),
         "bound" if pd_proven else "sampled",
         {"min_eigenvalue": est["alpha"], "symmetry_residual": est["symmetry_residual"]},
         None if bnd is None else {"min_eigenvalue": a_b},
         {"min_eigenvalue": worst["alpha"], "symmetry_residual": worst["symmetry_residual"]},
-        ("lambda_min(M) >= bound > 0 on the whole torus (rigorous)" if pd_proven else
-         "positive definite at every sample" + ("" if bnd is None else
-                                                 f"; the bound {a_b:.3g} does not prove it")))
+        note1)
     keys2 = ("alpha", "beta", "k_M", "beta_book", "k_M_book")
+    note2 = "*_book: the textbook's entry-wise constants n max|M_ij|, n^2 max|dM_ij/dq_k|"
+    est2, bnd2, gone = pick(*keys2), pickb(*keys2), {}
+    if singular:
+        # alpha I <= M holds with alpha = 0 only, and the property asks for alpha > 0: a
+        # sampled 1e-17 is not a constant to design with
+        gone["alpha"] = f"{singular} (property 1), so no alpha > 0 with alpha I <= M exists"
+        est2["alpha"] = None
+        if bnd2 is not None:
+            bnd2["alpha"] = None
+        note2 = f"alpha: not available: {gone['alpha']}; {note2}"
     e2 = PropertyEntry(
         2, "alpha I <= M <= beta I, M Lipschitz (k_M)" + box,
-        bool(0 < est["alpha"] <= est["beta"] < np.inf and consistent(*keys2)),
-        "bound" if pd_proven else "sampled", pick(*keys2), pickb(*keys2), pickw(*keys2),
-        "*_book: the textbook's entry-wise constants n max|M_ij|, n^2 max|dM_ij/dq_k|")
+        bool(not singular and est["alpha"] <= est["beta"] < np.inf and consistent(*keys2)),
+        "bound" if pd_proven else "sampled", est2, bnd2, pickw(*keys2), note2,
+        unavailable=gone)
     if "skew_residual" in est:
         scale = float(np.max(vals["skew_scale"]))
         ok3 = est["skew_residual"] <= 1e-9 * max(1.0, scale)
