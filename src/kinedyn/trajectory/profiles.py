@@ -73,7 +73,7 @@ def _start(t0) -> float:
     return float(t0)
 
 
-def _span(t0: float, T: float, name: str = "duration", value=None) -> float:
+def _span(t0: float, T: float, name: str = "duration", value=None, what: str = "") -> float:
     """The duration as the breaks ``(t0, t0 + T)`` hold it, ``(t0 + T) - t0`` [s].
 
     The coefficients are computed with this span rather than with ``T``, so that the
@@ -83,8 +83,8 @@ def _span(t0: float, T: float, name: str = "duration", value=None) -> float:
     Ts = (t0 + T) - t0
     if not Ts > 0.0:
         raise ArgumentError(name, T if value is None else value,
-                            f"{name} {T:g} s is lost against the start time t0 = {t0:g} s "
-                            f"(t0 + {name} == t0 in floating point)")
+                            f"{what or f'{name} {T:g} s'} is lost against the start time "
+                            f"t0 = {t0:g} s (t0 + {name} == t0 in floating point)")
     return Ts
 
 
@@ -148,7 +148,7 @@ def _segment(n: int, t0: float, T: float, coeffs_of, duration) -> Trajectory:
     """One polynomial per joint on ``[t0, t0 + T]``, ``coeffs_of(T)`` ``(n, k)`` evaluated on
     the span the breaks hold; ``duration`` is the user's (None: timed by the limits)."""
     name, value, what = "duration", T if duration is None else duration, _what(T, duration)
-    T = _span(t0, T, name, value)
+    T = _span(t0, T, name, value, what)
     with np.errstate(all="ignore"):   # an overflow is reported by _trajectory, by name
         c = coeffs_of(T)
     coeffs = np.zeros((n, 1, DEG))
@@ -282,7 +282,7 @@ def lspb(q0, q1, duration=None, *, v_max=None, a_max=None, t0: float = 0.0) -> T
     else:
         T = _duration(duration)
     name, value, what = "duration", T if duration is None else duration, _what(T, duration)
-    T = _span(t0, T, name, value)
+    T = _span(t0, T, name, value, what)
     # The shortest duration each joint allows under the limits given.
     with np.errstate(divide="ignore", invalid="ignore"):
         if a_lim is not None and v_lim is not None:
@@ -328,9 +328,10 @@ def lspb(q0, q1, duration=None, *, v_max=None, a_max=None, t0: float = 0.0) -> T
                 breaks[j] = [t0, t0 + T / 3, t0 + 2 * T / 3, t0 + T]
                 coeffs[j, :, 0] = q0[j]
                 continue
-            tb = v[j] / a[j]
+            tb = min(v[j] / a[j], T / 2)   # (a triangle's v / a may round past T / 2)
             s, aj, vj = sgn[j], a[j], v[j]
             breaks[j] = [t0, t0 + tb, t0 + T - tb, t0 + T]
+            breaks[j, 2] = max(breaks[j, 2], breaks[j, 1])
             # The blends as long as the breaks hold them (t0 + T - tb rounds): the last one then
             # ends at rest at t1 to rounding, whatever the rounding of its break.
             tb0, tb1 = breaks[j, 1] - breaks[j, 0], breaks[j, 3] - breaks[j, 2]
