@@ -205,6 +205,8 @@ def test_circle_across_pi_stays_on_one_turn_and_on_the_circle():
     assert c.path_error.shape == (len(c.times) - 1,) and c.path_error.max() < 1e-5
     assert c.path_rotation_error is None
     assert "within" in c.message
+    # a built-in model's name, as kd.ik takes
+    np.testing.assert_array_equal(_circle("planar2r").q_knots, c.q_knots)
 
 
 def test_a_spline_that_leaves_the_path_is_not_a_success(monkeypatch):

@@ -73,8 +73,10 @@ class CartesianTrajectory(Trajectory):
         """``path(t)`` gives the targets at times ``t`` ``(m,)`` [s]: ``(m, 3)`` or ``(m, 2)``
         positions or ``(m, 4, 4)`` poses; ``duration`` is the user's, named if the knots are
         too close for the moves."""
+        from kinedyn._call import as_robot
         from kinedyn.kinematics import fk, ik
 
+        robot = as_robot(robot)   # (or a built-in model's name, as kd.ik takes)
         if isinstance(path_tol, bool) or not isinstance(path_tol, (int, float, np.integer,
                                                                    np.floating)) \
                 or not 0.0 < float(path_tol) < np.inf:

@@ -13,8 +13,8 @@ the duration (the times).
 
 Each profile is its polynomials on ``[t0, t1]``, end points included: at ``t0`` and ``t1``
 ``qd`` and ``qdd`` are the boundary values asked for (``qd0``, ``qd1``, ...; zero for a
-rest-to-rest profile, whose ``qdd`` at the ends is the blend's for LSPB and the cubic's
-``6 D / T^2`` for a cubic). Strictly before ``t0`` and after ``t1`` it rests at its end
+rest-to-rest profile, whose ``qdd`` at the ends is the blends' ``+-a_blend`` for LSPB and
+``+-6 D / T^2`` for a cubic). Strictly before ``t0`` and after ``t1`` it rests at its end
 positions.
 """
 from __future__ import annotations
