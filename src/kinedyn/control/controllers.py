@@ -298,8 +298,8 @@ def _pd_equilibrium(robot, Kp, q_des, *, max_iter: int = 200) -> Equilibrium:
     if res > tol:
         msg, ok = f"{reason or 'not converged'}: {where}", False
     elif lmin > flat:
-        msg, ok = (f"a strict local minimum of U after {it + polish} Newton steps: {where}, smallest "
-                   f"eigenvalue of Kp + dg/dq {lmin:.6g}"), True
+        msg, ok = (f"a strict local minimum of U after {it + polish} Newton steps: {where}, "
+                   f"smallest eigenvalue of Kp + dg/dq {lmin:.6g}"), True
     elif lmin >= -flat:
         msg, ok = (f"an equilibrium ({where}) where Kp + dg/dq is singular (smallest "
                    f"eigenvalue {lmin:.3g}): its stability is not decided at second order"), \
@@ -313,7 +313,13 @@ def _pd_equilibrium(robot, Kp, q_des, *, max_iter: int = 200) -> Equilibrium:
 
 class Controller:
     """Base of the built-in controllers. ``nz`` extra states (the adaptive estimates),
-    starting at ``z0``; ``torque(t, q, qd, z)`` and ``zdot(t, q, qd, z)`` are the law."""
+    starting at ``z0``; ``torque(t, q, qd, z)`` and ``zdot(t, q, qd, z)`` are the law.
+
+    Every built-in controller takes ``model_mismatch`` (keyword, default False): True says
+    that ``robot`` is deliberately not the plant it will run on (an estimated or nominal
+    model, for a robustness study), and :func:`kinedyn.simulate` then runs it on a plant
+    whose rigid-body model differs without warning that ``V`` uses the controller's model.
+    """
 
     nz = 0
     code = None  # the compiled loop's controller code (see control/_kernels.py)
@@ -614,6 +620,8 @@ class SlotineLi(Controller):
         Gamma: ``(10 n, 10 n)`` positive definite adaptation gain (or scalar / vector).
         reference: a :mod:`kinedyn.trajectory` object or a set point ``(n,)``.
         theta0: ``(10 n,)`` the initial estimate.
+        model_mismatch: True when the plant simulated is deliberately another arm than
+            ``robot`` (whose parameters ``V`` then still uses): no warning from ``simulate``.
 
     ``controller(t, q, qd)`` gives the torque with the initial estimate; a simulation
     integrates ``theta_hat`` with the state (``SimulationResult.theta_hat``), and
