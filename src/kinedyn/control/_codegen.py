@@ -27,6 +27,7 @@ import functools
 import hashlib
 import importlib
 import inspect
+import re
 import threading
 
 from kinedyn._cache import load_module
@@ -53,6 +54,8 @@ from kinedyn.kernels import NONFINITE  # noqa: E402
 from kinedyn.kernels.algebra import all_finite as finite  # noqa: E402
 
 """
+# The names those imports bind, in the module they share with the loop's source.
+_IMPORTED = ("cos", "sin", "NONFINITE", "finite")
 _HEADER = """
 
 # --- generated for one robot and law by kinedyn.control._codegen -------------------------
@@ -144,6 +147,13 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     if loop.count(_LOOP_IMPORT) != 1:  # the loop changed: keep this module in step
         raise RuntimeError("kinedyn.control._codegen: the loop's import of aba and gravity "
                            "was not found")
+    # A global of the loop that the header's imports rebind would change meaning silently
+    # (the loop's status NONFINITE = -1000 became the kernels' -1: a blown-up run read as a
+    # singular mass matrix).
+    clash = [name for name in _IMPORTED if re.search(rf"^{name}\b\s*=", loop, re.M)]
+    if clash:
+        raise RuntimeError(f"kinedyn.control._codegen: the loop defines {clash}, which the "
+                           "generated kernels' imports rebind")
     generated = [g.aba_source(J, G, flags)[0], g.gravity_source(Jc, Gc)[0]]
     generic = ["coriolis", "crba", "kinetic", "potential", "rnea"]
     same = J.shape == Jc.shape and bool((J == Jc).all() and (G == Gc).all())

@@ -30,7 +30,10 @@ only); for the others the estimate has no entries (``nz = 0``). The controllers 
 model (no armature, no friction), as their Python twins in :mod:`kinedyn.control.controllers`.
 
 Status per simulation: 0 done; ``j + 1`` stopped at joint ``j``'s limit; ``-(j + 1)`` the mass
-matrix became singular at joint ``j``; ``-1000`` the state became non-finite.
+matrix became singular at joint ``j``; ``RUN_NONFINITE`` (-1000) the state became non-finite.
+(Not named ``NONFINITE``: the loop specialised to a robot, :mod:`kinedyn.control._codegen`,
+imports the dynamics kernels' ``NONFINITE`` (-1) into the same module, which replaced this
+one and made a blown-up run read as a singular mass matrix at the first joint.)
 """
 from __future__ import annotations
 
@@ -49,7 +52,7 @@ NONE, PD, PD_GRAVITY, COMPUTED_TORQUE, PD_PLUS, SLOTINE_LI = 0, 1, 2, 3, 4, 5
 RK4, SEMI_IMPLICIT_EULER = 0, 1
 IGNORE_LIMITS, STOP_AT_LIMITS, CLAMP_AT_LIMITS = 0, 1, 2
 ARMATURE = 1
-NONFINITE = -1000
+RUN_NONFINITE = -1000
 
 
 @njit(internal=True)
@@ -398,10 +401,10 @@ def _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, Ga
                     z[i] += h / 6.0 * (Kz[0, i] + 2.0 * Kz[1, i] + 2.0 * Kz[2, i]
                                        + Kz[3, i])
         if st != 0:
-            bad = -st if st > 0 else NONFINITE
+            bad = -st if st > 0 else RUN_NONFINITE
             break
         if not (_finite(q) and _finite(qd) and _finite(z)):
-            bad = NONFINITE
+            bad = RUN_NONFINITE
             break
         if limit_mode == STOP_AT_LIMITS:
             for i in range(n):
@@ -430,7 +433,7 @@ def _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp
                      theta, breaks, coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, Kv[0],
                      Kz[0], lv, oq, oqd, oqdd, otau, oz, oE, oV, oVd)
         if st != 0:
-            status[b] = -st if st > 0 else NONFINITE
+            status[b] = -st if st > 0 else RUN_NONFINITE
             t_stop[b] = t
             break
         if k == T - 1:
@@ -454,8 +457,9 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
     from each to the next. The plant of
     simulation ``b`` is ``Js[b % len(Js)]`` (one robot, or a stack: Monte Carlo); the
     controller's model is ``Jc, Gc`` throughout (V and Vdot are the controller's too).
-    ``limit_mode``: ignore the limits ``lower, upper``, stop at them (status ``j + 1``), or
-    clamp at them after each step (:func:`_clamp`, on the plant's mass matrix).
+    ``limit_mode``: ignore the limits ``lower, upper`` ``(R, n)`` (row ``r``: the plant
+    ``Js[r]``'s own), stop at them (status ``j + 1``), or clamp at them after each step
+    (:func:`_clamp`, on the plant's mass matrix).
 
     ``q_state, qd_state`` ``(B, n)`` and ``z_state`` ``(B, nz)`` (the adaptive estimate;
     ``nz = 0`` for the other controllers) hold each simulation's state at output ``k0`` and
@@ -474,6 +478,8 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
         r = b % R_rob  # one robot for all, or robot b for simulation b
         J = Js[r]
         G = Gs[r]
+        lo = lower[r]  # each plant's own limits (Monte Carlo over robots)
+        hi = upper[r]
         W = np.empty((1, 1))  # the energies' output
         Cm = np.empty((n, n))
         Lc = np.empty((n, n))
@@ -493,8 +499,8 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
         Kq, Kv, Kz = np.empty((4, n)), np.empty((4, n)), np.empty((4, nz))
         qa, za = np.empty(n), np.empty(nz)
         _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, P, v0,
-             Gam, theta, breaks, coeffs, tau_ff, tau_max, lower, upper, limit_mode, W, Cm, Lc, ic,
-             bc, R, Y, ys, x, lv, tau, qa, za, Kq, Kv, Kz, oq, oqd, oqdd, otau, oz, oE, oV, oVd,
+             Gam, theta, breaks, coeffs, tau_ff, tau_max, lo, hi, limit_mode, W, Cm, Lc, ic, bc,
+             R, Y, ys, x, lv, tau, qa, za, Kq, Kv, Kz, oq, oqd, oqdd, otau, oz, oE, oV, oVd,
              status, t_stop)
         for i in range(n):
             q_state[b, i] = q[i]

@@ -11,21 +11,52 @@ Two kinds of integrator:
   robots of one structure (Monte Carlo), shared among threads; so is the adaptive
   Slotine-Li, whose estimate is integrated with the state. A Python callable runs the same
   steps in Python.
+
+A fixed step is checked against the closed loop's fastest mode at the start (a warning when
+it is beyond the method's stability limit), and a fixed-step run whose state becomes
+non-finite or whose energy explodes reports ``success=False`` with the step and that time
+constant. Long runs show a progress bar (on stderr, after a few seconds), Ctrl-C returns the
+run so far, and the result's size is checked against the memory available before it is
+allocated.
 """
 from __future__ import annotations
 
+import os
+import signal
+import threading
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from kinedyn.errors import ArgumentError, ModelError, ShapeError
+from kinedyn.errors import ArgumentError, KinedynError, ModelError, ShapeError
 
-__all__ = ["simulate", "SimulationResult"]
+__all__ = ["simulate", "SimulationResult", "StepSizeWarning", "check_result_size"]
 
 FIXED = {"rk4": 0, "semi-implicit-euler": 1}
 ADAPTIVE = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 LIMITS = ("ignore", "stop", "clamp")
+# |h lambda| up to which a fixed step keeps the fastest mode lambda of a linear system
+# from growing: RK4's region reaches 2.785 on the negative real axis and 2.828 on the
+# imaginary one; semi-implicit Euler keeps an undamped oscillator for h omega < 2 (and a
+# decaying mode for h |lambda| < 2, as explicit Euler).
+STABLE_STEP = {"rk4": 2.78, "semi-implicit-euler": 2.0}
+# An energy departure |E(t) - E(t0)| beyond this many times the run's energy scale, with
+# the step beyond the stability limit where it happens, is a blow-up, not dynamics.
+BLOWUP = 1e6
+# Statuses of the Python layer, beside the compiled loop's (kinedyn.control._kernels).
+INTERRUPTED, MAX_STEPS, BLEW_UP = -2000, -3000, -4000
+INTERRUPTED_MESSAGE = "interrupted (KeyboardInterrupt)"
+# [s] of wall time before an automatic progress bar appears (progress=None).
+PROGRESS_DELAY = 2.0
+# Steps of the compiled loop between two looks at the progress bar and at Ctrl-C.
+CHUNK_STEPS = 200_000
+
+
+class StepSizeWarning(RuntimeWarning):
+    """A fixed step beyond the stability limit of the closed loop's fastest mode at the
+    start of a run: the run may blow up (and does not follow that mode)."""
 
 
 @dataclass
@@ -45,7 +76,10 @@ class SimulationResult:
             predicts (``Vdot`` is not a finite difference of ``V``: comparing the two checks
             the proof); None without a controller that has one.
         theta_hat: ``(T, 10 n)`` the adaptive controller's parameter estimate, else None.
-        success: True when the run reached ``t[-1]``.
+        success: True when the run reached ``t[-1]`` and did not blow up; False when it
+            stopped (a joint limit, a singular mass matrix, a non-finite state), blew up (a
+            fixed step beyond the stability limit, the energy exploding), was interrupted
+            (Ctrl-C: the samples so far are kept, the rest NaN) or ran out of ``max_steps``.
         message: what happened (where and why it stopped).
         method: the integrator.
         stop_time: [s] (``(B,)``) where a stopped run stopped (NaN when it did not); the
@@ -102,7 +136,8 @@ def _robots(robot):
 def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK45",
              rtol: float = 1e-8, atol: float = 1e-10, substeps: int = 1,
              friction: bool = False, armature: bool = False, joint_limits: str = "ignore",
-             progress: bool = False, codegen: bool = False) -> SimulationResult:
+             progress: bool | None = None, max_steps: int | None = None,
+             codegen: bool = False) -> SimulationResult:
     """Integrate the robot's dynamics from ``(q0, qd0)`` over the output times ``t``.
 
     Args:
@@ -120,7 +155,18 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
             ``"rk4"`` or ``"semi-implicit-euler"``: fixed steps, ``substeps`` per output
             interval (the control law is evaluated at every stage; choose the step well
             below the closed loop's fastest time constant). Fixed steps with no controller
-            or a built-in one and a constant ``tau`` run compiled.
+            or a built-in one and a constant ``tau`` run compiled. Before a fixed-step run
+            the closed loop is linearised at the first initial states (central differences
+            of the torque and of forward dynamics; Coulomb friction left out): a step ``h``
+            with ``h |lambda|`` beyond the method's stability limit (2.78 for RK4, 2 for
+            semi-implicit Euler) for its fastest mode ``lambda`` gets a
+            :class:`StepSizeWarning` naming the step, the time constant ``1/|lambda|`` and
+            the ``substeps`` that would do. After the run, a state that became non-finite,
+            or an energy that left its initial value by more than ``BLOWUP`` (1e6) times the
+            run's energy scale (``|E(t0)|`` + ``|g| sum m_i |p_i(q0)|`` over the links'
+            centres of mass + ``|V(t0)|``) at a state where the step is again beyond the
+            limit, gives ``success=False`` and a message naming the time, the step and the
+            time constant.
         rtol, atol: the adaptive integrator's tolerances.
         friction, armature: the plant includes the joints' friction and rotor inertia.
         joint_limits: ``"ignore"``; ``"stop"``: end the run when a joint leaves its limits
@@ -131,7 +177,15 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
             with theirs zero: the other joints' velocities change with it, and kinetic
             energy is only lost). First order in the step: resting on a stop, the steps
             chatter and return energy of the order of the step.
-        progress: show a progress bar (tqdm) on a long run.
+        progress: a progress bar (tqdm, on stderr) over the output times (fixed steps) or
+            the simulated time (adaptive): None (default) shows one only when the run lasts
+            more than ``PROGRESS_DELAY`` (2 s) of wall time; True at once; False never.
+            Whatever it is, Ctrl-C (KeyboardInterrupt) during the run returns the run so far:
+            ``success=False``, a message saying it was interrupted and when, NaN after it
+            (the compiled loop stops at its next chunk, within about ``CHUNK_STEPS`` steps;
+            a second Ctrl-C raises at once).
+        max_steps: adaptive methods: stop (``success=False``, saying so) after this many
+            steps of the integrator, per run; None: no limit (the bar shows the progress).
         codegen: the compiled loop runs on code generated for this robot: its ABA and the
             controller model's gravity as straight-line code with the robot's numbers built
             in (2-5x faster kernels; results agree with the generic loop to rounding, about
@@ -142,6 +196,11 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
 
     Returns:
         :class:`SimulationResult`.
+
+    Raises:
+        ArgumentError: a bad option, or a result (``4 n + nz + 3`` float64 numbers per run
+            and output time) larger than the memory available, naming the samples and the
+            bytes (:func:`check_result_size`).
 
     >>> import numpy as np, kinedyn as kd
     >>> from kinedyn.control import PDGravity, simulate
@@ -186,6 +245,13 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
         raise ArgumentError("substeps", substeps, f"substeps must be an int >= 1, given "
                             f"{substeps!r}")
+    if progress is not None and not isinstance(progress, (bool, np.bool_)):
+        raise ArgumentError("progress", progress, f"progress must be None, True or False, "
+                            f"given {progress!r}")
+    if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(
+            max_steps, (int, np.integer)) or max_steps < 1):
+        raise ArgumentError("max_steps", max_steps, f"max_steps must be None or an int >= 1, "
+                            f"given {max_steps!r}")
     tau_fn, tau_ff = None, np.zeros(n)
     if callable(tau):
         tau_fn = tau
@@ -202,33 +268,48 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
         controller._check_plant(robots)
     for r in robots:
         compiled(r)
-    if method in FIXED:
-        # (an estimate is integrated in the compiled loop only by the law that writes it)
-        builtin = controller is None or (isinstance(controller, Controller)
-                                         and controller.code is not None
-                                         and (controller.nz == 0 or controller.code == 5))
-        if builtin and tau_fn is None:
-            if codegen and stacked:
-                raise ArgumentError("codegen", codegen, "codegen=True builds one robot's "
-                                    "numbers into the code: it cannot run a stack of robots")
-            return _compiled_run(robots, Q0, QD0, t, controller, tau_ff, FIXED[method],
-                                 int(substeps), friction, armature, joint_limits, progress,
-                                 batch, method, bool(codegen))
-    elif method not in ADAPTIVE:
+    nz = controller.nz if isinstance(controller, Controller) else 0
+    fast = method in FIXED and _is_builtin(controller, tau_fn)  # the compiled loop
+    if method not in FIXED and method not in ADAPTIVE:
         raise ArgumentError("method", method, f"method must be one of {tuple(FIXED)} or "
                             f"{ADAPTIVE}, given {method!r}")
-    if codegen:
+    if codegen and not fast:
         raise ArgumentError("codegen", codegen, "codegen=True runs in the compiled loop only: "
                             f"a fixed-step method {tuple(FIXED)}, a built-in controller or "
                             "none, and a constant tau")
-    rtol = _tol(rtol, "rtol")
-    atol = _tol(atol, "atol")
-    runs = []
-    for b in range(B):  # adaptive steps differ per run: one solve_ivp each
+    if codegen and stacked:
+        raise ArgumentError("codegen", codegen, "codegen=True builds one robot's "
+                            "numbers into the code: it cannot run a stack of robots")
+    if not fast:
+        rtol = _tol(rtol, "rtol")
+        atol = _tol(atol, "atol")
+    # (the Python paths hold the samples twice while a batch is stacked)
+    check_result_size(t.size, B, n, nz, factor=2.0 if batch and not fast else 1.0)
+    stability = None
+    if method in FIXED:
+        stability = _check_step(robots, stacked, controller, tau_fn, tau_ff, t, Q0, QD0,
+                                int(substeps), method, friction, armature)
+    if fast:
+        return _compiled_run(robots, Q0, QD0, t, controller, tau_ff, FIXED[method],
+                             int(substeps), friction, armature, joint_limits, progress,
+                             batch, method, bool(codegen), stability)
+    runs, interrupted = [], False
+    # a batch's bar counts the runs; one run's, its samples or its simulated time
+    bar = _bar(progress, B, f"simulate ({method}, {B} runs)", "run") if B > 1 else None
+    for b in range(B):  # adaptive steps differ per run: one integration each
         r = robots[b if stacked else 0]
-        runs.append(_python_run(r, Q0[b], QD0[b], t, controller, tau_fn, tau_ff, method, rtol,
-                                atol, int(substeps), friction, armature, joint_limits,
-                                progress and B == 1))
+        if interrupted:  # Ctrl-C ends the batch, not one run
+            runs.append(_not_run(t, n, method, nz, isinstance(controller, Controller)))
+            continue
+        res = _python_run(r, Q0[b], QD0[b], t, controller, tau_fn, tau_ff, method, rtol,
+                          atol, int(substeps), friction, armature, joint_limits,
+                          progress if B == 1 else False, max_steps, stability)
+        interrupted = res.message.startswith(INTERRUPTED_MESSAGE)
+        runs.append(res)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
     if not batch:
         return runs[0]
     return _stack(runs, t, method)
@@ -240,6 +321,241 @@ def _tol(x, name):
     return positive_number(x, name)
 
 
+def _is_builtin(controller, tau_fn) -> bool:
+    """The run goes to the compiled loop: no controller or a built-in one (an estimate is
+    integrated there only by the law that writes it), and no torque function."""
+    from kinedyn.control.controllers import Controller
+
+    return tau_fn is None and (controller is None or (
+        isinstance(controller, Controller) and controller.code is not None
+        and (controller.nz == 0 or controller.code == 5)))
+
+
+def _gib(nbytes: float) -> str:
+    return f"{nbytes / 2 ** 30:.3g} GiB" if nbytes >= 2 ** 27 else f"{nbytes / 2 ** 20:.3g} MiB"
+
+
+def _available_memory() -> float | None:
+    """Bytes [B] this process may still allocate: the system's available memory
+    (``MemAvailable``, else the free pages), within the cgroup's limit; None if unknown."""
+    avail = None
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    avail = float(line.split()[1]) * 1024
+                    break
+    except (OSError, ValueError, IndexError):
+        pass
+    if avail is None:
+        try:
+            avail = float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+        except (ValueError, OSError, AttributeError):
+            pass
+    for limit, usage in (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+                         ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
+                          "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
+        try:
+            with open(limit) as f:
+                cap = f.read().strip()
+            with open(usage) as f:
+                used = float(f.read().strip())
+        except (OSError, ValueError):
+            continue
+        if cap.isdigit() and float(cap) < 2 ** 60:  # (v1 writes a huge number for none)
+            room = max(0.0, float(cap) - used)
+            avail = room if avail is None else min(avail, room)
+    return avail
+
+
+def check_result_size(T: int, B: int, n: int, nz: int = 0, *, factor: float = 1.0) -> float:
+    """The bytes [B] of a simulation result (``B`` runs at ``T`` output times of ``n``
+    joints and ``nz`` estimated parameters: ``4 n + nz + 3`` float64 numbers per sample,
+    ``q, qd, qdd, tau``, the estimate, ``energy, V, Vdot``; times ``factor``), checked
+    against the memory available before anything is allocated.
+
+    Raises:
+        ArgumentError: more than the memory available (``t``: the number of samples and the
+            bytes, against what is available).
+
+    >>> check_result_size(1001, 1, 2)
+    88088.0
+    """
+    per = 4 * n + nz + 3
+    nbytes = 8.0 * T * B * per * factor
+    avail = _available_memory()
+    if avail is not None and nbytes > avail:
+        runs = f"{B} runs x " if B > 1 else ""
+        raise ArgumentError("t", T, f"{runs}{T} output times = {T * B} samples of {per} "
+                            f"float64 numbers need {_gib(nbytes)} ({int(nbytes)} bytes) for the "
+                            f"result, more than the {_gib(avail)} of memory available: ask "
+                            "for fewer output times (a lower rate or a shorter span; substeps= "
+                            "keeps the step small between them)")
+    return nbytes
+
+
+def _torque_fn(controller, tau_fn, tau_ff):
+    """The closed loop's torque ``(t, q, qd, z) -> tau`` (the feed-forward, the torque
+    function's and the controller's), as the Python paths apply it."""
+    from kinedyn.control.controllers import Controller
+
+    ours = isinstance(controller, Controller)
+
+    def torque(tt, q, qd, z):
+        u = tau_ff + (tau_fn(tt) if tau_fn is not None else 0.0)
+        if controller is not None:
+            u = u + (controller.torque(tt, q, qd, z) if ours else
+                     np.asarray(controller(tt, q, qd), dtype=float))
+        return np.broadcast_to(np.asarray(u, dtype=float), np.shape(q))
+
+    return torque
+
+
+def _fastest_rate(robot, torque, t0, q, qd, z, friction, armature) -> float:
+    """``max |lambda|`` [1/s] over the eigenvalues of the closed loop ``x' = (qd, FD(q, qd,
+    tau(t0, q, qd)))`` linearised at ``(t0, q, qd)`` (the estimate ``z`` held): central
+    differences of the torque and of forward dynamics, ``M^-1`` from its response to the
+    torque (exact, it is linear), viscous damping added with it (Coulomb friction's sign has
+    no derivative). NaN where the dynamics there is not finite."""
+    from kinedyn.dynamics import forward_dynamics
+
+    n = robot.n
+    x = np.concatenate([q, qd])
+    dx = 1e-6 * np.maximum(1.0, np.abs(x))
+    X = np.tile(x, (5 * n + 1, 1))  # +dx_i, -dx_i, the state, then n torque pushes
+    i = np.arange(2 * n)
+    X[i, i] += dx
+    X[2 * n + i, i] -= dx
+    U = np.empty((5 * n + 1, n))
+    try:
+        with np.errstate(all="ignore"):
+            for k in range(4 * n + 1):
+                U[k] = torque(t0, X[k, :n], X[k, n:], z)
+            push = 1.0 + float(np.max(np.abs(U[4 * n])))
+            U[4 * n + 1:] = U[4 * n] + push * np.eye(n)
+            if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):
+                return np.nan
+            A = forward_dynamics(robot, X[:, :n], X[:, n:], U, armature=armature)
+            if not np.all(np.isfinite(A)):
+                return np.nan
+            Minv = (A[4 * n + 1:] - A[4 * n]).T / push
+            Aq = ((A[:n] - A[2 * n:3 * n]) / (2.0 * dx[:n, None])).T
+            Av = ((A[n:2 * n] - A[3 * n:4 * n]) / (2.0 * dx[n:, None])).T
+            if friction:
+                Av = Av - Minv * np.array([j.damping for j in robot.joints])[None, :]
+            L = np.block([[np.zeros((n, n)), np.eye(n)], [Aq, Av]])
+            if not np.all(np.isfinite(L)):
+                return np.nan
+            return float(np.max(np.abs(np.linalg.eigvals(L))))
+    except (KinedynError, ArithmeticError, np.linalg.LinAlgError):
+        return np.nan
+
+
+def _step_note(h: float, rho: float, method: str, where: str = "at the start") -> str:
+    """The step against the fastest time constant, for the messages."""
+    if not (np.isfinite(rho) and rho > 0):
+        return f"the step is h = {h:.3g} s"
+    return (f"the step is h = {h:.3g} s; the closed loop's fastest time constant {where} is "
+            f"{1 / rho:.3g} s, and {method} is stable for steps below about "
+            f"{STABLE_STEP[method] / rho:.3g} s")
+
+
+def _check_step(robots, stacked, controller, tau_fn, tau_ff, t, Q0, QD0, nsub, method,
+                friction, armature):
+    """``(h, rho)``: the longest step [s] and the fastest rate [1/s] of the closed loop at
+    the first (up to 4) initial states; warns (:class:`StepSizeWarning`) when the step is
+    beyond the method's stability limit there."""
+    from kinedyn.control.controllers import Controller
+
+    h = float(np.max(np.diff(t))) / nsub
+    torque = _torque_fn(controller, tau_fn, tau_ff)
+    z0 = controller.z0 if isinstance(controller, Controller) else np.zeros(0)
+    rates = [_fastest_rate(robots[b if stacked else 0], torque, float(t[0]), Q0[b], QD0[b], z0,
+                           friction, armature) for b in range(min(Q0.shape[0], 4))]
+    rates = [r for r in rates if np.isfinite(r)]
+    rho = max(rates) if rates else np.nan
+    if rates and h * rho > STABLE_STEP[method]:
+        need = int(np.ceil(nsub * h * rho / STABLE_STEP[method]))
+        warnings.warn(f"method={method!r}: {_step_note(h, rho, method)}: the run may blow "
+                      f"up, and will not follow that mode; use more output times or substeps "
+                      f">= {need}",
+                      StepSizeWarning, stacklevel=3)
+    return h, rho
+
+
+def _potential_scale(robot, q0) -> float:
+    """``|g| sum_i m_i |p_i|`` [J] over the links' centres of mass at ``q0``: the size of
+    the potential energy, for telling an exploding energy from a moving one."""
+    from kinedyn.kinematics import link_poses
+
+    P = link_poses(robot, q0)
+    s = 0.0
+    for i, link in enumerate(robot.links):
+        s += link.mass * float(np.linalg.norm(P[i + 1, :3, :3] @ link.com + P[i + 1, :3, 3]))
+    return float(np.linalg.norm(robot.gravity)) * s
+
+
+def _blowup(robot, torque, t, q, qd, z, E, V, h, method, friction, armature):
+    """The message of a fixed-step run whose energy exploded (see :func:`simulate`), else
+    None. The energy's departure from ``E(t0)`` against ``BLOWUP`` times the run's scale,
+    and the closed loop's fastest mode at the state of the largest departure."""
+    ok = np.isfinite(E)
+    if not ok[0]:
+        return None
+    dev = np.where(ok, np.abs(E - E[0]), 0.0)
+    k = int(np.argmax(dev))
+    if not dev[k] > BLOWUP * abs(E[0]):  # the scale is at least |E0|: most runs end here
+        return None
+    scale = abs(E[0]) + _potential_scale(robot, q[0])
+    if V is not None and np.isfinite(V[0]):
+        scale += abs(V[0])
+    if not dev[k] > BLOWUP * scale:
+        return None
+    rho = _fastest_rate(robot, torque, float(t[k]), q[k], qd[k], z[k], friction, armature)
+    if np.isfinite(rho) and h * rho <= STABLE_STEP[method]:
+        return None  # a step that follows the dynamics there: a fast run, not a blow-up
+    there = (_step_note(h, rho, method, f"at t = {t[k]:.6g} s") if np.isfinite(rho) else
+             f"the step is h = {h:.3g} s, and the dynamics there overflows")
+    return (f"the run blew up: its energy went from {E[0]:.6g} J at t = {t[0]:.6g} s to "
+            f"{E[k]:.6g} J at t = {t[k]:.6g} s (scale {scale:.3g} J); {there}: use more "
+            "output times or substeps")
+
+
+class _Interrupt:
+    """Ctrl-C while the compiled loop runs: a flag the loop reads between chunks (its
+    threads cannot be stopped inside one); a second Ctrl-C raises KeyboardInterrupt at
+    once. Installed only from the main thread over Python's default handler."""
+
+    def __enter__(self):
+        self.hit, self.old = False, None
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self.old = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def _handler(self, signum, frame):
+        if self.hit:
+            raise KeyboardInterrupt
+        self.hit = True
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.signal(signal.SIGINT, self.old)
+        return False
+
+
+def _not_run(t, n, method, nz, ours):
+    """A run of a batch that Ctrl-C kept from starting."""
+    T = t.size
+    nan = np.full((T, n), np.nan)
+    return SimulationResult(t, nan, nan.copy(), nan.copy(), nan.copy(), np.full(T, np.nan),
+                            np.full(T, np.nan) if ours else None,
+                            np.full(T, np.nan) if ours else None,
+                            np.full((T, nz), np.nan) if nz else None, False,
+                            "not run: interrupted (KeyboardInterrupt) before it started",
+                            method, float(t[0]))
+
+
 def _stack(runs, t, method):
     def st(name):
         xs = [getattr(r, name) for r in runs]
@@ -248,7 +564,7 @@ def _stack(runs, t, method):
     ok = np.array([bool(r.success) for r in runs])
     msgs = [r.message for r in runs]
     message = (f"all {len(runs)} simulations reached t = {t[-1]:g} s" if ok.all() else
-               f"{(~ok).sum()} of {len(runs)} simulations stopped; first: "
+               f"{(~ok).sum()} of {len(runs)} simulations failed; first: "
                f"{msgs[int(np.argmin(ok))]}")
     return SimulationResult(t, st("q"), st("qd"), st("qdd"), st("tau"), st("energy"), st("V"),
                             st("Vdot"), st("theta_hat"), ok, message, method,
@@ -258,7 +574,7 @@ def _stack(runs, t, method):
 # -- the compiled loop ------------------------------------------------------------------------
 
 def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, armature,
-                  joint_limits, progress, batch, method, codegen=False):
+                  joint_limits, progress, batch, method, codegen=False, stability=None):
     from kinedyn._call import parallel_rows
     from kinedyn.compiled import compiled
     from kinedyn.trajectory import constant
@@ -291,8 +607,11 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
     oE, oV, oVd = (np.full((B, T), np.nan) for _ in range(3))
     status = np.zeros(B, dtype=np.int64)
     t_stop = np.full(B, np.nan)
-    lower = np.array([-np.inf] * n) if joint_limits == "ignore" else robots[0].lower
-    upper = np.array([np.inf] * n) if joint_limits == "ignore" else robots[0].upper
+    # (R, n): row r the limits of plant r (one robot, or each of a stack its own)
+    lower = np.array([np.full(n, -np.inf) if joint_limits == "ignore" else r.lower
+                      for r in robots])
+    upper = np.array([np.full(n, np.inf) if joint_limits == "ignore" else r.upper
+                      for r in robots])
     q_state, qd_state = Q0.copy(), QD0.copy()
     # Writable C-contiguous copies of the controller's arrays: one signature means one
     # compilation (and one disk-cache entry) for every controller.
@@ -318,29 +637,56 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
                                         joint_limits == "clamp")
     else:
         loop = _codegen.law_kernel(ctrl, joint_limits == "clamp")
-    # A long run is cut into chunks so that a progress bar can move; the state carries over.
-    steps = B * T * nsub
-    chunks = 1 if not progress or steps < 20_000 else min(100, T - 1)
-    bounds = np.linspace(0, T, chunks + 1).astype(int)
-    bar = _bar(progress and chunks > 1, T, f"simulate ({method}, {B} run{'s' * (B > 1)})")
-    for k0, k1 in zip(bounds[:-1], bounds[1:]):
-        parallel_rows(loop, (Jc, Gc, Js, Gs, q_state, qd_state, z_state, tc, nsub,
-                                        meth, flags, ctrl, *args, int(k0), int(k1), oq, oqd,
-                                        oqdd, otau, oz, oE, oV, oVd, status, t_stop), B,
-                      min_rows=1)
-        if bar is not None:
-            bar.update(int(k1 - k0))
+    # A long run is cut into chunks of about CHUNK_STEPS steps (at least 16 outputs, so
+    # that a big batch's per-chunk scratch stays small), for the progress bar and for
+    # Ctrl-C; the state carries over, bit for bit.
+    per = max(16, CHUNK_STEPS // (B * nsub))
+    if progress and B * T * nsub >= 20_000:  # a bar asked for moves in steps of 1 %
+        per = min(per, max(1, -(-T // 100)))
+    bounds = list(range(0, T, per)) + [T]
+    bar = _bar(progress, T, f"simulate ({method}, {B} run{'s' * (B > 1)})", "sample") \
+        if len(bounds) > 2 else None
+    done = T
+    with _Interrupt() as stop:
+        for k0, k1 in zip(bounds[:-1], bounds[1:]):
+            parallel_rows(loop, (Jc, Gc, Js, Gs, q_state, qd_state, z_state, tc, nsub,
+                                 meth, flags, ctrl, *args, int(k0), int(k1), oq, oqd,
+                                 oqdd, otau, oz, oE, oV, oVd, status, t_stop), B,
+                          min_rows=1)
+            if bar is not None:
+                bar.update(int(k1 - k0))
+            if stop.hit and k1 < T:
+                done = k1
+                break
     if bar is not None:
         bar.close()
+    if done < T:  # interrupted: the outputs up to done - 1 are recorded
+        running = status == 0
+        status[running] = INTERRUPTED
+        t_stop[running] = t[done - 1]
     has_v = ctrl != 0
+    h, rho = stability if stability is not None else (float(np.max(np.diff(t))) / nsub, np.nan)
+    if ctrl == 0 or controller is None:
+        torque = _torque_fn(None, None, tau_ff)
+    else:
+        torque = _torque_fn(controller, None, tau_ff)
+    notes = {}
+    for b in np.flatnonzero(status == 0):  # a finite run may still have blown up
+        r = robots[b if len(robots) > 1 else 0]
+        note = _blowup(r, torque, t, oq[b], oqd[b], oz[b], oE[b], oV[b] if has_v else None,
+                       h, method, friction, armature)
+        if note is not None:
+            status[b] = BLEW_UP
+            notes[b] = note
     results = []
     for b in range(B):
-        results.append(_message(robots[b if len(robots) > 1 else 0], int(status[b]),
-                                float(t_stop[b]), q_state[b]))
+        results.append(notes[b] if b in notes else _message(
+            robots[b if len(robots) > 1 else 0], int(status[b]), float(t_stop[b]),
+            q_state[b], _step_note(h, rho, method), float(t[-1])))
     ok = status == 0
     if batch:
         message = (f"all {B} simulations reached t = {t[-1]:g} s" if ok.all() else
-                   f"{(~ok).sum()} of {B} simulations stopped; first: "
+                   f"{(~ok).sum()} of {B} simulations failed; first: "
                    f"{results[int(np.argmin(ok))]}")
         return SimulationResult(t, oq, oqd, oqdd, otau, oE, oV if has_v else None,
                                 oVd if has_v else None, oz if z0.size else None, ok, message,
@@ -351,28 +697,39 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
                             float(t_stop[0]))
 
 
-def _message(robot, status, t_stop, q) -> str:
+def _message(robot, status, t_stop, q, note="", t_end=np.nan) -> str:
+    from kinedyn.control._kernels import RUN_NONFINITE
+
     if status == 0:
         return "reached the end of the time span"
     if status > 0:
         j = robot.joints[status - 1]
         return (f"stopped at t = {t_stop:.6g} s: joint {j.name!r} left its limits "
                 f"[{j.lower:g}, {j.upper:g}] (q = {q[status - 1]:.6g})")
-    if status == -1000:
-        return f"stopped at t = {t_stop:.6g} s: the state became non-finite (unstable run?)"
+    if status == RUN_NONFINITE:
+        return (f"stopped at t = {t_stop:.6g} s: the state became non-finite (unstable run? "
+                f"{note})")
+    if status == INTERRUPTED:
+        return (f"{INTERRUPTED_MESSAGE} at t = {t_stop:.6g} s of the span to "
+                f"t = {t_end:.6g} s: the samples after it are NaN")
     j = robot.joints[-status - 1]
     return (f"stopped at t = {t_stop:.6g} s: no inertia moves with joint {j.name!r}, the mass "
             "matrix is singular")
 
 
-def _bar(on: bool, total: int, desc: str):
-    if not on:
+def _bar(progress, total, desc: str, unit: str):
+    """A tqdm bar on stderr: at once for ``progress=True``, after ``PROGRESS_DELAY`` s of
+    wall time for None (only a long run shows one), none for False."""
+    if progress is False:
         return None
     try:
         from tqdm import tqdm
     except ImportError:
         return None
-    return tqdm(total=total, desc=desc, unit="sample", leave=False)
+    import sys
+
+    return tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr,
+                delay=0.0 if progress else PROGRESS_DELAY)
 
 
 # -- the Python paths -------------------------------------------------------------------------
@@ -424,7 +781,9 @@ def _clamp(robot, armature, x, n, lo, hi):
 
 
 def _python_run(robot, q0, qd0, t, controller, tau_fn, tau_ff, method, rtol, atol, nsub,
-                friction, armature, joint_limits, progress):
+                friction, armature, joint_limits, progress, max_steps=None, stability=None):
+    """One run on the Python paths."""
+    from kinedyn.control._kernels import RUN_NONFINITE
     from kinedyn.control.controllers import Controller
     from kinedyn.dynamics import forward_dynamics, kinetic_energy, potential_energy
 
@@ -432,13 +791,7 @@ def _python_run(robot, q0, qd0, t, controller, tau_fn, tau_ff, method, rtol, ato
     ours = isinstance(controller, Controller)
     nz = controller.nz if ours else 0
     z0 = controller.z0 if ours else np.zeros(0)
-
-    def torque(tt, q, qd, z):
-        u = tau_ff + (tau_fn(tt) if tau_fn is not None else 0.0)
-        if controller is not None:
-            u = u + (controller.torque(tt, q, qd, z) if ours else
-                     np.asarray(controller(tt, q, qd), dtype=float))
-        return np.broadcast_to(np.asarray(u, dtype=float), np.shape(q))
+    torque = _torque_fn(controller, tau_fn, tau_ff)
 
     def rhs(tt, x):
         q, qd, z = x[:n], x[n:2 * n], x[2 * n:]
@@ -450,66 +803,53 @@ def _python_run(robot, q0, qd0, t, controller, tau_fn, tau_ff, method, rtol, ato
 
     x0 = np.concatenate([q0, qd0, z0])
     lo, hi = robot.lower, robot.upper
-    bar = _bar(progress, 1000, f"simulate ({method})")
     status, t_stop, msg = 0, np.nan, "reached the end of the time span"
+    h, rho = stability if stability is not None else (np.nan, np.nan)
+    note = _step_note(h, rho, method) if method in FIXED else ""
     if method in FIXED:
+        bar = _bar(progress, t.size - 1, f"simulate ({method})", "sample")
         X = np.full((t.size, x0.size), np.nan)
         X[0] = x = x0
-        for k in range(t.size - 1):
-            h = (t[k + 1] - t[k]) / nsub
-            for s in range(nsub):
-                ts = t[k] + s * h
-                try:
-                    x = _step(rhs, method, ts, h, x, n)
-                except ShapeError:  # a stage went non-finite: the run blew up
-                    x = np.full_like(x, np.nan)
-                if not np.all(np.isfinite(x)):
-                    status, t_stop = -1000, ts + h
+        k = 0
+        try:
+            for k in range(t.size - 1):
+                h = (t[k + 1] - t[k]) / nsub
+                for s in range(nsub):
+                    ts = t[k] + s * h
+                    try:
+                        x = _step(rhs, method, ts, h, x, n)
+                    except ShapeError:  # a stage went non-finite: the run blew up
+                        x = np.full_like(x, np.nan)
+                    if not np.all(np.isfinite(x)):
+                        status, t_stop = RUN_NONFINITE, ts + h
+                        break
+                    if joint_limits == "stop" and (np.any(x[:n] < lo) or np.any(x[:n] > hi)):
+                        status = 1 + int(np.argmax((x[:n] < lo) | (x[:n] > hi)))
+                        t_stop = ts + h
+                        break
+                    if joint_limits == "clamp":
+                        x = _clamp(robot, armature, x, n, lo, hi)
+                if status:
                     break
-                if joint_limits == "stop" and (np.any(x[:n] < lo) or np.any(x[:n] > hi)):
-                    status, t_stop = 1 + int(np.argmax((x[:n] < lo) | (x[:n] > hi))), ts + h
-                    break
-                if joint_limits == "clamp":
-                    x = _clamp(robot, armature, x, n, lo, hi)
-            if status:
-                break
-            X[k + 1] = x
-            if bar is not None:
-                bar.n = int(1000 * (k + 1) / (t.size - 1))
-                bar.refresh()
-        if status:
-            msg = _message(robot, status, t_stop, x[:n])
-    else:
-        from scipy.integrate import solve_ivp
-
-        events = None
-        if joint_limits == "stop" and np.any(np.isfinite(lo) | np.isfinite(hi)):
-            def limit(tt, x):
-                return float(np.min(np.concatenate([x[:n] - lo, hi - x[:n]])))
-            limit.terminal = True
-            events = [limit]
-        f = rhs
+                X[k + 1] = x
+                if bar is not None:
+                    bar.update(1)
+        except KeyboardInterrupt:  # the samples so far are the run's
+            status, t_stop = INTERRUPTED, float(t[k])
         if bar is not None:
-            span = t[-1] - t[0]
-
-            def f(tt, x):
-                bar.n = int(1000 * (tt - t[0]) / span)
-                bar.refresh()
-                return rhs(tt, x)
-        sol = solve_ivp(f, (t[0], t[-1]), x0, method=method, t_eval=t, rtol=rtol, atol=atol,
-                        events=events)
-        X = np.full((t.size, x0.size), np.nan)
-        X[:sol.y.shape[1]] = sol.y.T
-        if sol.status == 1:
-            t_stop = float(sol.t_events[0][0])
-            xs = sol.y_events[0][0]
-            bad = (xs[:n] <= lo + 1e-9) | (xs[:n] >= hi - 1e-9)
-            status = 1 + int(np.argmax(bad))
+            bar.close()
+        if status:
+            msg = _message(robot, status, t_stop, x[:n], note, float(t[-1]))
+    else:
+        bar = _bar(progress, float(t[-1] - t[0]), f"simulate ({method})", "s")
+        X, status, t_stop, xs, msg = _adaptive(rhs, t, x0, n, method, rtol, atol,
+                                               joint_limits, lo, hi, max_steps, bar)
+        if bar is not None:
+            bar.close()
+        if status > 0:
             msg = _message(robot, status, t_stop, xs[:n])
-        elif sol.status < 0:
-            status, msg = -1, f"the integrator failed: {sol.message}"
-    if bar is not None:
-        bar.close()
+        elif status == INTERRUPTED:
+            msg = _message(robot, status, t_stop, xs[:n], "", float(t[-1]))
     good = np.all(np.isfinite(X), axis=1)
     q, qd, z = X[:, :n], X[:, n:2 * n], X[:, 2 * n:]
     qdd = np.full_like(q, np.nan)
@@ -517,19 +857,103 @@ def _python_run(robot, q0, qd0, t, controller, tau_fn, tau_ff, method, rtol, ato
     energy = np.full(t.size, np.nan)
     V = Vdot = None
     for k in np.flatnonzero(good):
-        tau[k] = torque(t[k], q[k], qd[k], z[k])
-        qdd[k] = forward_dynamics(robot, q[k], qd[k], tau[k], armature=armature,
-                                  friction=friction)
+        # A finite state can still overflow the dynamics (a blown-up run): that is the
+        # run's failure at t[k], not the torque's.
+        try:
+            with np.errstate(all="ignore"):
+                tau[k] = torque(t[k], q[k], qd[k], z[k])
+                qdd[k] = forward_dynamics(robot, q[k], qd[k], tau[k], armature=armature,
+                                          friction=friction)
+            fine = np.all(np.isfinite(tau[k])) and np.all(np.isfinite(qdd[k]))
+        except ShapeError:
+            fine = False
+        if not fine:
+            X[k:] = np.nan
+            tau[k:] = qdd[k:] = np.nan
+            good[k:] = False
+            if status in (0, RUN_NONFINITE) or t_stop > t[k]:
+                status, t_stop = RUN_NONFINITE, float(t[k])
+                msg = _message(robot, status, t_stop, q[k], note or _step_note(
+                    float(np.max(np.diff(t))), np.nan, method))
+            break
     if good.any():
         g = good
         energy[g] = kinetic_energy(robot, q[g], qd[g]) + potential_energy(robot, q[g])
         if armature:
-            energy[g] += 0.5 * np.sum([j.armature for j in robot.joints] * qd[g] ** 2, axis=-1)
+            energy[g] += 0.5 * np.sum(np.array([j.armature for j in robot.joints])
+                                      * qd[g] ** 2, axis=-1)
         if ours:
             V = np.full(t.size, np.nan)
             Vdot = np.full(t.size, np.nan)
             zz = z[g] if nz else None
             V[g] = controller.V(t[g], q[g], qd[g], zz)
             Vdot[g] = controller.Vdot(t[g], q[g], qd[g], zz)
+    if status == 0 and method in FIXED:  # a finite run may still have blown up
+        blown = _blowup(robot, torque, t, q, qd, z, energy, V, h if stability is None
+                        else stability[0], method, friction, armature)
+        if blown is not None:
+            status, msg = BLEW_UP, blown
     return SimulationResult(t, q, qd, qdd, tau, energy, V, Vdot, z if nz else None,
                             status == 0, msg, method, t_stop)
+
+
+def _adaptive(rhs, t, x0, n, method, rtol, atol, joint_limits, lo, hi, max_steps, bar):
+    """:func:`scipy.integrate.solve_ivp`'s loop with ``t_eval = t`` and a terminal event at
+    the joint limits, written out (the same steps, dense output and event roots), so that a
+    run can show its progress, stop after ``max_steps`` and keep its samples on Ctrl-C.
+    Returns ``(X, status, t_stop, x_stop, message)``."""
+    import scipy.integrate
+    from scipy.optimize import brentq
+
+    X = np.full((t.size, x0.size), np.nan)
+    xs = x0
+    limit = None
+    if joint_limits == "stop" and np.any(np.isfinite(lo) | np.isfinite(hi)):
+        def limit(tt, x):
+            return float(np.min(np.concatenate([x[:n] - lo, hi - x[:n]])))
+
+    solver = getattr(scipy.integrate, method)(rhs, t[0], x0, t[-1], rtol=rtol, atol=atol)
+    g = limit(t[0], x0) if limit is not None else None
+    i, steps, t_seen = 0, 0, float(t[0])
+    status, t_stop, msg = 0, np.nan, "reached the end of the time span"
+    eps = np.finfo(float).eps
+    try:
+        while True:
+            if max_steps is not None and steps >= max_steps:
+                status, t_stop, xs = MAX_STEPS, float(solver.t), solver.y
+                last = solver.t - solver.t_old if solver.t_old is not None else np.nan
+                msg = (f"stopped at t = {t_stop:.6g} s of the span to t = {t[-1]:.6g} s after "
+                       f"max_steps = {max_steps} steps of {method} (the last {last:.3g} s "
+                       "long): raise max_steps, or loosen rtol, atol")
+                break
+            message = solver.step()
+            steps += 1
+            if solver.status == "failed":
+                status, t_stop, msg = -1, float(solver.t), f"the integrator failed: {message}"
+                break
+            tt, y, sol = solver.t, solver.y, None
+            if limit is not None:
+                g_new = limit(tt, y)
+                if (g <= 0 <= g_new) or (g >= 0 >= g_new):  # solve_ivp's sign change
+                    sol = solver.dense_output()
+                    tt = brentq(lambda s: limit(s, sol(s)), solver.t_old, tt, xtol=4 * eps,
+                                rtol=4 * eps)
+                    y = sol(tt)
+                    xs = y
+                    bad = (y[:n] <= lo + 1e-9) | (y[:n] >= hi - 1e-9)
+                    status, t_stop = 1 + int(np.argmax(bad)), float(tt)
+                g = g_new
+            j = int(np.searchsorted(t, tt, side="right"))
+            if j > i:
+                if sol is None:
+                    sol = solver.dense_output()
+                X[i:j] = sol(t[i:j]).T
+                i = j
+            if bar is not None:
+                bar.update(float(tt) - t_seen)
+                t_seen = float(tt)
+            if status or solver.status == "finished":
+                break
+    except KeyboardInterrupt:  # the samples so far are the run's
+        status, t_stop, xs = INTERRUPTED, float(t[i - 1] if i else t[0]), X[i - 1] if i else x0
+    return X, status, t_stop, xs, msg
