@@ -408,6 +408,7 @@ def _torque_fn(controller, tau_fn, tau_ff):
                      np.asarray(controller(tt, q, qd), dtype=float))
         return np.broadcast_to(np.asarray(u, dtype=float), np.shape(q))
 
+    torque.batched = controller is None or ours  # the built-in laws take (m, n) states
     return torque
 
 
@@ -429,8 +430,14 @@ def _fastest_rate(robot, torque, t0, q, qd, z, friction, armature) -> float:
     U = np.empty((5 * n + 1, n))
     try:
         with np.errstate(all="ignore"):
-            for k in range(4 * n + 1):
-                U[k] = torque(t0, X[k, :n], X[k, n:], z)
+            rows = 4 * n + 1
+            try:
+                if not torque.batched:
+                    raise ValueError
+                U[:rows] = torque(t0, X[:rows, :n], X[:rows, n:], z)
+            except ValueError:  # a callable of one state: one call a row
+                for k in range(rows):
+                    U[k] = torque(t0, X[k, :n], X[k, n:], z)
             push = 1.0 + float(np.max(np.abs(U[4 * n])))
             U[4 * n + 1:] = U[4 * n] + push * np.eye(n)
             if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):
