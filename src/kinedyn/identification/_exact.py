@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinedyn import symbolic
 from kinedyn.errors import ModelError
+from kinedyn.model.robot import Link
 
 
 def _generic(robot, sp):
     """The robot with every link's inertial data replaced by generic symbols, and the
     substitution that turns them into the standard parameters ``θ`` (per link
     ``m, h = m c, I_O``): ``c = h / m``, ``I_c = I_O − (h·h 1 − h hᵀ) / m``."""
-    from kinedyn.model.robot import Link
-
     links, theta, subs = [], [], {}
     for i, link in enumerate(robot.links):
         m = sp.Symbol(f"gm{i}_")
@@ -48,11 +48,12 @@ def _rational_points(n, count, sp, rng):
     return pts
 
 
-def regrouping(robot, base, points):
+def stacked_regressor(robot, points):
+    """``(Y, Yn)``: the exact regressor of ``robot``'s symbolic ``τ = M q̈ + C q̇ + g`` at
+    ``max(points, 12)`` rational configurations, as a sympy matrix ``(rows, 10 n)`` in the
+    geometric symbols, and its numeric twin (the geometry at generic values) for choosing
+    columns (:func:`kinedyn.identification.base._select`) and rows."""
     import sympy as sp
-
-    from kinedyn import symbolic
-    from kinedyn.identification.base import _select
 
     if not robot.is_symbolic:
         raise ModelError(f"robot {robot.name!r} has numeric parameters; exact regrouping "
@@ -81,13 +82,19 @@ def regrouping(robot, base, points):
     geometry = sorted(Y.free_symbols, key=lambda s: s.name)
     values = dict(zip(geometry, rng.uniform(0.5, 1.5, len(geometry))))
     Yn = np.array(Y.xreplace({k: sp.Float(v) for k, v in values.items()}), dtype=float)
-    if base is not None:
-        independent = np.asarray(base.independent)
-    else:
-        _, independent, _, _ = _select(Yn, n, 1e-9)
-    dependent = np.setdiff1d(np.arange(10 * n), independent)
-    import scipy.linalg
+    return Y, Yn
 
+
+def regrouping(robot, Y, Yn, independent):
+    """``β_k`` (sympy expressions in ``robot``'s symbols) of the base columns
+    ``independent`` of the stacked regressor ``(Y, Yn)`` of :func:`stacked_regressor`:
+    ``Y_I K = Y_D`` solved exactly, ``β = θ_I + K θ_D``."""
+    import scipy.linalg
+    import sympy as sp
+
+    n = robot.n
+    independent = np.asarray(independent)
+    dependent = np.setdiff1d(np.arange(10 * n), independent)
     _, _, piv = scipy.linalg.qr(Yn[:, independent].T, pivoting=True)
     sel = sorted(piv[:len(independent)])
     from sympy.polys.matrices import DomainMatrix

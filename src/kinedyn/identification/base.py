@@ -19,10 +19,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from kinedyn._call import as_robot
+from kinedyn.models import as_robot
 from kinedyn._validate import whole_number
 from kinedyn.errors import ArgumentError
-from kinedyn.identification import _linear
+from kinedyn.identification import _exact, _linear
 
 __all__ = ["BaseParameters", "base_parameters", "random_motion", "exact_regrouping",
            "check_base"]
@@ -352,5 +352,9 @@ def exact_regrouping(robot_symbolic, base: BaseParameters | None = None, *, poin
     Returns:
         A list of sympy expressions, ``β_k`` in the robot's own symbols.
     """
-    from kinedyn.identification import _exact
-    return _exact.regrouping(robot_symbolic, base, points)
+    Y, Yn = _exact.stacked_regressor(robot_symbolic, points)
+    if base is not None:
+        independent = base.independent
+    else:
+        _, independent, _, _ = _select(Yn, robot_symbolic.n, 1e-9)
+    return _exact.regrouping(robot_symbolic, Y, Yn, independent)
