@@ -155,7 +155,8 @@ from fractions import Fraction  # noqa: E402
 
 import sympy as sp  # noqa: E402
 
-from kinedyn.model import MAX_LENGTH, as_robot  # noqa: E402
+from kinedyn.model import MAX_LENGTH  # noqa: E402
+from kinedyn.models import as_robot  # noqa: E402
 
 
 @pytest.mark.parametrize("alpha, a, d", [

@@ -33,7 +33,8 @@ from kinedyn.dynamics.derivatives import (ForwardDynamicsDerivatives,  # noqa: E
                                           forward_dynamics_derivatives, gravity_jacobian,
                                           linearize, mass_matrix_derivatives, mass_matrix_dot,
                                           mass_matrix_inverse, rnea_derivatives)
-from kinedyn.model import DHRow, Joint, Link, MimicJointWarning, Robot, as_robot  # noqa: E402
+from kinedyn.model import DHRow, Joint, Link, MimicJointWarning, Robot  # noqa: E402
+from kinedyn.models import as_robot  # noqa: E402
 
 __version__ = "0.2.0"
 

@@ -32,10 +32,11 @@ import numpy as np
 from kinedyn._validate import joint_array, not_finite
 from kinedyn.compiled import G_TOOL_P, G_TOOL_R, CompiledRobot, compiled
 from kinedyn.errors import ArgumentError, ShapeError
-from kinedyn.model import as_robot as _as_robot
 from kinedyn.kernels import NONFINITE
 from kinedyn.kernels._jit import InternalDispatcher
 from kinedyn.kernels.batch import scalar_twin, twin
+# the one name lookup (a Robot, or a built-in model's name), re-exported for the floors
+from kinedyn.models import as_robot
 
 __all__ = ["numeric", "general", "run_batched", "parallel_rows", "entry", "packed", "as_robot",
            "broadcast"]
@@ -45,21 +46,6 @@ F64 = np.dtype(np.float64)
 
 
 # --- the robot argument ------------------------------------------------------------------
-
-_BY_NAME: dict = {}  # built-in models passed by name, loaded once
-
-
-def as_robot(robot):
-    """:func:`kinedyn.model.as_robot` (a Robot, or a built-in model's name; ArgumentError
-    otherwise), with the built-ins loaded once per name: a loop of calls by name must not
-    rebuild the model every time."""
-    if isinstance(robot, str):
-        hit = _BY_NAME.get(robot)
-        if hit is None:
-            hit = _BY_NAME[robot] = _as_robot(robot)
-        return hit
-    return _as_robot(robot)
-
 
 def packed(robot):
     """The packed arrays of ``robot`` (a Robot, or a built-in model's name)."""

@@ -28,7 +28,6 @@ finite, so the dynamics cannot overflow into NaN; inertias are rigid bodies'
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import html
 import types
 from dataclasses import dataclass, field, fields
@@ -37,11 +36,11 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from kinedyn.errors import ArgumentError, ModelError, ShapeError
+from kinedyn.errors import ModelError, ShapeError
 from kinedyn.model._build import (JOINT_KINDS, DHRow, check_inertia, combine_bodies, frozen,
                                   frozen_pose, is_symbolic, to_real)
 
-__all__ = ["Joint", "Link", "Robot", "JOINT_KINDS", "as_robot", "check_inertia"]
+__all__ = ["Joint", "Link", "Robot", "JOINT_KINDS", "check_inertia"]
 
 # kept under their old names: other packages of kinedyn import them from here
 _is_symbolic = is_symbolic
@@ -654,42 +653,6 @@ def _rpy(X: np.ndarray) -> np.ndarray:
 
 def _is_identity(X: np.ndarray) -> bool:
     return X.dtype != object and bool(np.array_equal(X, np.eye(4)))
-
-
-def as_robot(x: Any) -> Robot:
-    """``x`` as a :class:`Robot`: a Robot unchanged, a built-in model's name loaded with its
-    defaults (``kinedyn.models.load``).
-
-    Raises :class:`~kinedyn.errors.ArgumentError` (name ``"robot"``) for anything else, saying
-    what was given, and for an unknown model name, listing the nearest built-in names.
-
-    >>> as_robot("planar2r").n
-    2
-    """
-    if isinstance(x, Robot):
-        return x
-    if isinstance(x, str):
-        from kinedyn import models
-
-        known = models.names()
-        if x not in known:
-            near = difflib.get_close_matches(x, known, n=3, cutoff=0.0)
-            raise ArgumentError("robot", x, f"unknown built-in model {x!r}; nearest: "
-                                f"{', '.join(near)} (all: {', '.join(known)}; a URDF file is "
-                                "read by kinedyn.Robot.from_urdf)")
-        return models.load(x)
-    text = repr(x)
-    if len(text) > 60:
-        text = text[:57] + "..."
-    raise ArgumentError("robot", x, "expected a kinedyn.Robot or a built-in model name "
-                        f"(one of {', '.join(_model_names())}), given {type(x).__name__}: "
-                        f"{text}")
-
-
-def _model_names() -> list[str]:
-    from kinedyn import models
-
-    return models.names()
 
 
 def _rebuild(cls, kwargs: dict):

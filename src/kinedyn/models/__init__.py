@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from kinedyn.errors import ModelError
+from kinedyn.errors import ArgumentError, ModelError
+from kinedyn.model.robot import Robot
 from kinedyn.models.iiwa import iiwa
 from kinedyn.models.panda import panda
 from kinedyn.models.planar import planar2r, planar3r
@@ -15,7 +16,8 @@ from kinedyn.models.scara import scara
 from kinedyn.models.stanford import stanford
 from kinedyn.models.ur5 import ur5
 
-__all__ = ["example_robot_data", "load", "names", "describe", "parameters", "planar2r",
+__all__ = ["as_robot", "example_robot_data", "load", "names", "describe", "parameters",
+           "planar2r",
            "planar3r", "scara", "stanford", "puma560", "ur5", "panda", "iiwa", "PUMA560_MOTORS"]
 
 _REGISTRY: dict[str, Callable] = {
@@ -57,6 +59,47 @@ def load(name: str, **params: Any):
     2.05
     """
     return _factory(name)(**params)
+
+
+# Built-ins passed by name, loaded once: a loop of calls by name must not rebuild the model
+# every time (a Robot never changes, so one instance serves every caller). Two threads
+# racing on a first lookup both build it and one result is kept: harmless.
+_BY_NAME: dict[str, Robot] = {}
+
+
+def as_robot(x: Any) -> Robot:
+    """``x`` as a :class:`~kinedyn.Robot`: a Robot unchanged, a built-in model's name loaded
+    with its defaults (:func:`load`), once per name.
+
+    This is the one lookup every function that takes ``robot`` uses (``kd.as_robot``).
+
+    Raises :class:`~kinedyn.errors.ArgumentError` (name ``"robot"``) for anything else, saying
+    what was given, and for an unknown model name, listing the nearest built-in names.
+
+    >>> as_robot("planar2r").n
+    2
+    >>> as_robot("planar2r") is as_robot("planar2r")
+    True
+    """
+    if isinstance(x, Robot):
+        return x
+    if isinstance(x, str):
+        hit = _BY_NAME.get(x)
+        if hit is None:
+            if x not in _REGISTRY:
+                import difflib
+
+                near = difflib.get_close_matches(x, list(_REGISTRY), n=3, cutoff=0.0)
+                raise ArgumentError("robot", x, f"unknown built-in model {x!r}; nearest: "
+                                    f"{', '.join(near)} (all: {', '.join(_REGISTRY)}; a URDF "
+                                    "file is read by kinedyn.Robot.from_urdf)")
+            hit = _BY_NAME[x] = load(x)
+        return hit
+    text = repr(x)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    raise ArgumentError("robot", x, "expected a kinedyn.Robot or a built-in model name "
+                        f"(one of {', '.join(_REGISTRY)}), given {type(x).__name__}: {text}")
 
 
 def parameters(name: str) -> dict[str, Any]:
