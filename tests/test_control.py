@@ -230,9 +230,10 @@ def test_controller_errors():
 
 def test_tour_section_numbers_and_figure(tmp_path, monkeypatch):
     from kinedyn.control._tour import FIGURE, tour_section
+    from kinedyn.tour import control_figure
 
     monkeypatch.chdir(tmp_path)
-    text = tour_section()
+    text = tour_section(draw=control_figure)
     assert "V never increases" in text and "final error" in text
     gap = float(text.split("largest gap ")[1].split()[0])
     assert gap < 1e-5

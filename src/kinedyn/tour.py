@@ -167,7 +167,17 @@ def certificates() -> str:
 def control() -> str:
     from kinedyn.control._tour import tour_section
 
-    return tour_section()
+    return tour_section(draw=control_figure)
+
+
+def control_figure(robot, result, path: str) -> None:
+    """The control section's figure (q, tau, V and the arm) written to ``path``; drawn here,
+    on the tour's floor, since the control floor does not import :mod:`kinedyn.plot`.
+    ImportError without matplotlib."""
+    from kinedyn import plot
+
+    fig = plot.summary(robot, result, title="planar2r under PD + gravity: V(t) never increases")
+    fig.savefig(path, dpi=110)
 
 
 SECTIONS: tuple[Callable[[], str], ...] = (models, kinematics, dynamics, inverse_kinematics,
