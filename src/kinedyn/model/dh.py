@@ -14,14 +14,13 @@ from dataclasses import fields
 from typing import Any, Iterable, Mapping
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from kinedyn.errors import ModelError
 from kinedyn.model._build import (JOINT_KINDS, DHRow, _has_sympy, is_symbolic, to_exact,
                                   to_real)
-from kinedyn.model.robot import Joint, Link, Robot
+from kinedyn.model.parts import Joint, Link
 
-__all__ = ["DHRow", "robot_from_dh", "dh_transform"]
+__all__ = ["DHRow", "dh_chain", "dh_transform"]
 
 
 _ROW_FIELDS = {f.name for f in fields(DHRow)}
@@ -86,28 +85,10 @@ def _row_symbolic(row: DHRow) -> bool:
     return is_symbolic(row.a, row.alpha, row.d, row.theta, row.mass, row.com, row.inertia)
 
 
-def robot_from_dh(rows: Iterable[Any], convention: str = "standard", *, name: str = "dh_robot",
-                  gravity: ArrayLike = (0.0, 0.0, -9.81), tool: ArrayLike | None = None,
-                  base_name: str = "base", tip_name: str = "tool", source: str = "",
-                  notes: str = "",
-                  configurations: Mapping[str, ArrayLike] | None = None) -> Robot:
-    """A :class:`Robot` from DH rows.
-
-    Args:
-        rows: one per joint, base to tip: :class:`DHRow`, a dict of its fields, or a tuple
-            ``(a, alpha, d, theta[, kind])`` [m, rad]. ``a, alpha, d, theta`` may be floats,
-            ``Fraction``, ``Decimal`` or sympy numbers (``-sp.pi / 2``): a numeric robot
-            turns them into floats; a symbolic robot (one whose rows hold sympy symbols)
-            keeps them exact, ``Fraction`` and ``Decimal`` as sympy rationals.
-        convention: ``"standard"`` or ``"modified"``.
-        gravity: ``(3,)`` [m/s^2] in the base frame.
-        tool: ``(4, 4)`` end-effector pose in the last DH frame (identity by default).
-        base_name, tip_name, source, notes, configurations: see :class:`Robot`.
-
-    >>> r = robot_from_dh([(1.0, 0, 0, 0), (1.0, 0, 0, 0)], name="two")
-    >>> r.n, r.kinds
-    (2, ('revolute', 'revolute'))
-    """
+def dh_chain(rows: Iterable[Any], convention: str = "standard"
+             ) -> tuple[tuple[Joint, ...], tuple[Link, ...]]:
+    """The joints and links of the DH ``rows`` (see :func:`kinedyn.model.robot_from_dh`,
+    which makes the :class:`~kinedyn.Robot` of them)."""
     if convention not in ("standard", "modified"):
         raise ModelError(f"unknown DH convention {convention!r} (expected 'standard' or "
                          "'modified')", "convention", convention)
@@ -151,7 +132,4 @@ def robot_from_dh(rows: Iterable[Any], convention: str = "standard", *, name: st
             damping=row.damping, friction=row.friction, coulomb=row.coulomb,
             dh=(a, alpha, d, theta, convention)))
         links.append(Link(row.link_name or f"link{i + 1}", row.mass, row.com, row.inertia))
-    return Robot(name, tuple(joints), tuple(links), gravity=gravity,
-                 tool=np.eye(4) if tool is None else tool, base_name=base_name,
-                 tip_name=tip_name, source=source, notes=notes,
-                 configurations=configurations or {})
+    return tuple(joints), tuple(links)

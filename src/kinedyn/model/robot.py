@@ -29,9 +29,10 @@ from __future__ import annotations
 
 import dataclasses
 import html
+import os
 import types
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -39,231 +40,16 @@ from numpy.typing import ArrayLike
 from kinedyn.errors import ModelError, ShapeError
 from kinedyn.model._build import (JOINT_KINDS, DHRow, check_inertia, combine_bodies, frozen,
                                   frozen_pose, is_symbolic, to_real)
+from kinedyn.model.dh import dh_chain
+from kinedyn.model.parts import Joint, Link, _rebuild, _reduce_by_fields  # noqa: F401
+from kinedyn.model.urdf import urdf_chain
 
-__all__ = ["Joint", "Link", "Robot", "JOINT_KINDS", "check_inertia"]
+__all__ = ["Joint", "Link", "Robot", "JOINT_KINDS", "check_inertia", "robot_from_dh",
+           "robot_from_urdf"]
 
 # kept under their old names: other packages of kinedyn import them from here
 _is_symbolic = is_symbolic
 _frozen = frozen
-
-
-def _reduce_by_fields(self):
-    # Pickled by its fields and made again through __init__, so that unpickling (process
-    # pools, dask) and copy.deepcopy validate again and return read-only arrays.
-    return (_rebuild, (type(self), {f.name: getattr(self, f.name) for f in fields(self)
-                                    if f.init}))
-
-
-@dataclass(frozen=True, eq=False)
-class Joint:
-    """A 1-DoF joint.
-
-    Attributes:
-        name: unique joint name.
-        kind: ``"revolute"`` (q in rad) or ``"prismatic"`` (q in m).
-        origin: ``(4, 4)`` pose of the child link frame in the parent link frame at q = 0.
-        axis: ``(3,)`` unit axis in the child link frame.
-        point: ``(3,)`` [m] a point of a revolute axis, in the child link frame.
-        lower, upper: position limits [rad or m]; infinite for a continuous joint.
-        velocity, effort: velocity [rad/s or m/s] and effort [N m or N] limits (inf if unknown).
-        armature: reflected rotor inertia ``G^2 J_m`` [kg m^2 or kg], added to ``M_ii`` only
-            when asked (see the dynamics functions' ``armature`` flag).
-        damping: viscous friction coefficient [N m s/rad or N s/m].
-        friction: Coulomb friction torque [N m or N], the same magnitude in both directions
-            (what the dynamics' ``friction=True`` uses).
-        dh: the DH row the joint came from ``(a, alpha, d, theta, convention)``, or None.
-        coulomb: ``(Fc_plus, Fc_minus)`` [N m or N], the published Coulomb friction for
-            positive and negative velocity when it is asymmetric (``Fc_plus >= 0 >=
-            Fc_minus``; the friction torque to overcome is ``Fc_plus`` for ``qd > 0`` and
-            ``Fc_minus`` for ``qd < 0``, as in the Robotics Toolbox's ``Tc``), or None for the
-            symmetric ``(friction, -friction)``. Carried by the model for the dynamics to
-            use; see :attr:`coulomb_pair`.
-    """
-
-    name: str
-    kind: str
-    origin: np.ndarray
-    axis: np.ndarray
-    point: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    lower: float = -np.inf
-    upper: float = np.inf
-    velocity: float = np.inf
-    effort: float = np.inf
-    armature: float = 0.0
-    damping: float = 0.0
-    friction: float = 0.0
-    dh: tuple | None = None
-    coulomb: tuple[float, float] | None = None
-
-    __reduce__ = _reduce_by_fields
-
-    def __post_init__(self) -> None:
-        name = f"joint {self.name!r}"
-        if not isinstance(self.name, str) or not self.name:
-            raise ModelError(f"joint name must be a non-empty string, given {self.name!r}",
-                             str(self.name), self.name)
-        if self.kind not in JOINT_KINDS:
-            raise ModelError(f"{name}: unknown joint kind {self.kind!r} "
-                             f"(expected one of {', '.join(JOINT_KINDS)})", self.name, self.kind)
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
-        set_("origin", frozen_pose(self.origin, "origin", name, self.name))
-        axis = _frozen(self.axis, (3,), "axis", name, self.name)
-        if axis.dtype != object:
-            norm = float(np.linalg.norm(axis))
-            if norm < 1e-12:
-                raise ModelError(f"{name}: axis is the zero vector", self.name, axis.tolist())
-            axis = axis / norm
-            axis.setflags(write=False)
-        set_("axis", axis)
-        set_("point", _frozen(self.point, (3,), "point", name, self.name, length=True))
-        for k in ("lower", "upper", "velocity", "effort", "armature", "damping", "friction"):
-            v = getattr(self, k)
-            if _is_symbolic(v):
-                continue
-            try:
-                v = to_real(v)
-            except (TypeError, ValueError):
-                raise ModelError(f"{name}: {k} is not a number: {v!r}", self.name, v) from None
-            if np.isnan(v):
-                raise ModelError(f"{name}: {k} is NaN", self.name, v)
-            set_(k, v)
-        if not _is_symbolic(self.lower, self.upper) and self.lower > self.upper:
-            raise ModelError(f"{name}: lower limit {self.lower} exceeds upper limit {self.upper}",
-                             self.name, (self.lower, self.upper))
-        for k in ("velocity", "effort", "armature", "damping", "friction"):
-            v = getattr(self, k)
-            if not _is_symbolic(v) and v < 0:
-                raise ModelError(f"{name}: {k} must be >= 0, given {v}", self.name, v)
-        if self.coulomb is not None:
-            try:
-                plus, minus = (to_real(v) for v in self.coulomb)
-            except (TypeError, ValueError):
-                raise ModelError(f"{name}: coulomb must be two numbers (Fc_plus, Fc_minus), "
-                                 f"given {self.coulomb!r}", self.name, self.coulomb) from None
-            if not (np.isfinite(plus) and np.isfinite(minus) and plus >= 0.0 >= minus):
-                raise ModelError(f"{name}: coulomb (Fc_plus, Fc_minus) must be finite with "
-                                 f"Fc_plus >= 0 >= Fc_minus, given {self.coulomb!r}",
-                                 self.name, self.coulomb)
-            set_("coulomb", (plus, minus))
-
-    @property
-    def coulomb_pair(self) -> tuple[float, float]:
-        """``(Fc_plus, Fc_minus)`` [N m or N]: :attr:`coulomb`, or ``(friction, -friction)``."""
-        if self.coulomb is not None:
-            return self.coulomb
-        return (self.friction, -self.friction)
-
-    @property
-    def is_revolute(self) -> bool:
-        return self.kind == "revolute"
-
-
-@dataclass(frozen=True, eq=False)
-class Link:
-    """A rigid link.
-
-    Attributes:
-        name: unique link name.
-        mass: [kg], > 0, or exactly 0 for a massless frame (then inertia must be 0).
-        com: ``(3,)`` [m] centre of mass in the link frame.
-        inertia: ``(3, 3)`` [kg m^2] rotational inertia about the centre of mass, in the link
-            frame's axes; symmetric positive semi-definite, principal moments obeying the
-            triangle inequality.
-    """
-
-    name: str
-    mass: float = 0.0
-    com: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
-
-    __reduce__ = _reduce_by_fields
-
-    def __post_init__(self) -> None:
-        name = f"link {self.name!r}"
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
-        if not isinstance(self.name, str) or not self.name:
-            raise ModelError(f"link name must be a non-empty string, given {self.name!r}",
-                             str(self.name), self.name)
-        set_("com", _frozen(self.com, (3,), "com", name, self.name, length=True))
-        set_("inertia", _frozen(self.inertia, (3, 3), "inertia", name, self.name))
-        if _is_symbolic(self.mass) or self.com.dtype == object or self.inertia.dtype == object:
-            return
-        try:
-            mass = to_real(self.mass)
-        except (TypeError, ValueError):
-            raise ModelError(f"{name}: mass is not a number: {self.mass!r}", self.name,
-                             self.mass) from None
-        set_("mass", mass)
-        check_inertia(self.name, mass, self.inertia)
-        # The dynamics work with the inertia about the link origin and the first moment m c;
-        # both must be finite numbers (a mass of 1e300 at 1e6 m is not).
-        with np.errstate(over="ignore", invalid="ignore"):
-            theta = self.parameters()
-        if not np.all(np.isfinite(theta)) or np.max(np.abs(theta)) > 1e150:
-            raise ModelError(f"{name}: inertial parameters about the link origin {theta.tolist()} "
-                             "are out of range (mass or inertia absurdly large)", self.name,
-                             theta)
-
-    def parameters(self) -> np.ndarray:
-        """Inertial parameters ``(10,)``: ``[m, m cx, m cy, m cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``
-        with the inertia about the link frame origin (Pinocchio's order)."""
-        m, c = self.mass, self.com
-        lib = _lib(m, c, self.inertia)
-        I_o = self.inertia + m * (lib.dot(c, c) * lib.eye(3) - lib.outer(c, c))
-        return lib.array([m, m * c[0], m * c[1], m * c[2], I_o[0, 0], I_o[0, 1], I_o[1, 1],
-                          I_o[0, 2], I_o[1, 2], I_o[2, 2]])
-
-    @classmethod
-    def from_parameters(cls, name: str, theta: np.ndarray) -> "Link":
-        """The link whose :meth:`parameters` are ``theta`` ``(10,)``."""
-        theta = np.asarray(theta, dtype=float)
-        if theta.shape != (10,):
-            raise ShapeError(f"parameters of link {name!r}", "(10,)", theta.shape)
-        m = theta[0]
-        if not np.all(np.isfinite(theta)):
-            raise ModelError(f"link {name!r}: non-finite inertial parameters", name, theta)
-        if m < 0:
-            raise ModelError(f"link {name!r}: mass must be >= 0, given {m}", name, m)
-        c = theta[1:4] / m if m > 0 else np.zeros(3)
-        if m == 0 and np.any(theta[1:4] != 0):
-            raise ModelError(f"link {name!r}: first moment {theta[1:4]} with zero mass", name,
-                             theta)
-        I_o = _sym3(theta[4:10])
-        I_c = I_o - m * (c @ c * np.eye(3) - np.outer(c, c))
-        return cls(name, m, c, I_c)
-
-
-class _np_lib:
-    dot, eye, outer = staticmethod(np.dot), staticmethod(np.eye), staticmethod(np.outer)
-    array = staticmethod(np.array)
-
-
-class _obj_lib(_np_lib):
-    @staticmethod
-    def dot(a, b):
-        return sum(x * y for x, y in zip(a, b))
-
-    @staticmethod
-    def eye(k):
-        return np.eye(k, dtype=object) * 1
-
-    @staticmethod
-    def outer(a, b):
-        return np.array([[x * y for y in b] for x in a], dtype=object)
-
-    @staticmethod
-    def array(v):
-        return np.array(v, dtype=object)
-
-
-def _lib(*values):
-    return _obj_lib if _is_symbolic(*values) else _np_lib
-
-
-def _sym3(p: np.ndarray) -> np.ndarray:
-    """The symmetric 3x3 matrix of ``[xx, xy, yy, xz, yz, zz]``."""
-    xx, xy, yy, xz, yz, zz = p
-    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
 
 
 @dataclass(frozen=True, eq=False)
@@ -594,24 +380,123 @@ class Robot:
     # -- constructors ------------------------------------------------------------------
     @classmethod
     def from_dh(cls, rows: Sequence[Any], convention: str = "standard", **kwargs: Any) -> "Robot":
-        """A robot from Denavit-Hartenberg rows; see :func:`kinedyn.model.dh.robot_from_dh`."""
-        from kinedyn.model.dh import robot_from_dh
-
+        """A robot from Denavit-Hartenberg rows; see :func:`robot_from_dh`."""
         return robot_from_dh(rows, convention=convention, **kwargs)
 
     @classmethod
     def from_urdf(cls, path_or_xml: Any, base: str | None = None, tip: str | None = None,
                   **kwargs: Any) -> "Robot":
-        from kinedyn.model.urdf import robot_from_urdf
-
+        # (the docstring is robot_from_urdf's, set below)
         return robot_from_urdf(path_or_xml, base=base, tip=tip, **kwargs)
 
 
-def _fill_from_urdf_doc() -> None:
-    # One docstring for both spellings, so help(Robot.from_urdf) is the full text.
-    from kinedyn.model import urdf
+def robot_from_dh(rows: Iterable[Any], convention: str = "standard", *, name: str = "dh_robot",
+                  gravity: ArrayLike = (0.0, 0.0, -9.81), tool: ArrayLike | None = None,
+                  base_name: str = "base", tip_name: str = "tool", source: str = "",
+                  notes: str = "",
+                  configurations: Mapping[str, ArrayLike] | None = None) -> Robot:
+    """A :class:`Robot` from DH rows.
 
-    Robot.from_urdf.__func__.__doc__ = urdf.robot_from_urdf.__doc__
+    Args:
+        rows: one per joint, base to tip: :class:`DHRow`, a dict of its fields, or a tuple
+            ``(a, alpha, d, theta[, kind])`` [m, rad]. ``a, alpha, d, theta`` may be floats,
+            ``Fraction``, ``Decimal`` or sympy numbers (``-sp.pi / 2``): a numeric robot
+            turns them into floats; a symbolic robot (one whose rows hold sympy symbols)
+            keeps them exact, ``Fraction`` and ``Decimal`` as sympy rationals.
+        convention: ``"standard"`` or ``"modified"``.
+        gravity: ``(3,)`` [m/s^2] in the base frame.
+        tool: ``(4, 4)`` end-effector pose in the last DH frame (identity by default).
+        base_name, tip_name, source, notes, configurations: see :class:`Robot`.
+
+    >>> r = robot_from_dh([(1.0, 0, 0, 0), (1.0, 0, 0, 0)], name="two")
+    >>> r.n, r.kinds
+    (2, ('revolute', 'revolute'))
+    """
+    joints, links = dh_chain(rows, convention)
+    return Robot(name, joints, links, gravity=gravity,
+                 tool=np.eye(4) if tool is None else tool, base_name=base_name,
+                 tip_name=tip_name, source=source, notes=notes,
+                 configurations=configurations or {})
+
+
+def robot_from_urdf(path_or_xml: str | bytes | os.PathLike, base: str | None = None,
+                    tip: str | None = None, *, name: str | None = None,
+                    gravity: ArrayLike = (0.0, 0.0, -9.81)) -> Robot:
+    """A :class:`~kinedyn.Robot` for the serial chain from link ``base`` to link ``tip`` of a
+    URDF.
+
+    Args:
+        path_or_xml: a file path (``str`` or ``os.PathLike``), the URDF text itself (a string
+            starting with ``<``, after an optional byte-order mark), or its bytes. Files and
+            bytes are decoded as their XML declaration says (``encoding="ISO-8859-1"``),
+            UTF-8 by default.
+        base: the fixed link the chain starts from; default the root link of the tree. The
+            base frame is this link's frame; gravity and every pose are given in it.
+        tip: the end-effector link; ``robot.tool`` is its pose in the last moving link.
+            Default: walking down from ``base``, follow the child whose subtree holds the most
+            moving joints; stop where no child adds a moving joint (the tip is then the link
+            after the last moving joint, fixed links below it not included) or where two
+            children tie (symmetric gripper fingers: the tip is the link they hang from, e.g.
+            Panda's ``panda_hand``). The chosen base and tip show in ``print(robot)``.
+        name: the robot's name; default the ``<robot name=...>`` attribute.
+        gravity: ``(3,)`` [m/s^2] in the base frame.
+
+    How the tree becomes the chain:
+
+    - Joints: the revolute, continuous (revolute with infinite limits) and prismatic joints
+      on the path from ``base`` to ``tip``, in order. Each child link is a robot link whose
+      frame is the URDF joint frame.
+    - Merging: fixed joints on the path are folded into the next moving joint's origin (or
+      into ``robot.tool`` after the last one); their child bodies join the moving link they
+      are rigidly fixed to.
+    - Lumping: every other subtree hanging off a chain link (fingers, sensors, links beyond
+      the tip) is locked at zero and its bodies merged into that link (parallel-axis theorem
+      and rotation); ``robot.lumped`` lists ``(body, into)``. Bodies fixed to the base
+      (before the first moving joint) belong to the ground and are dropped, unchecked.
+    - Mimic joints: a follower on the path moves as an independent joint, one on a lumped
+      branch is locked at zero. Where that differs from the coupling (a follower on the
+      path, or a locked follower whose driver is on the path or whose offset is not 0)
+      :class:`MimicJointWarning` names the follower and its driver.
+    - Inertia: only the bodies that end up in the chain (its links and everything merged or
+      lumped into them) are checked, so an impossible body elsewhere in the file (go1's root
+      ``base``, tiago's ``base_antenna_left_link``) does not stop this chain. Each such body
+      must have sound numbers (mass >= 0, finite symmetric inertia, centre of mass within
+      :data:`kinedyn.model.MAX_LENGTH`); the robot link they are merged into must be a
+      physically possible rigid body (positive semi-definite, triangle inequality), with a
+      tolerance relative to its largest entry plus an absolute floor
+      (:data:`kinedyn.model.INERTIA_ATOL`, so iCub's ``ixz = 2.4e-35`` crumbs pass). A body
+      that is impossible on its own but merged into a possible link (PR2's
+      ``sensor_mount_link``) is accepted, since the dynamics only see the link; when the
+      link is impossible the error names it, the culprit bodies and the chain.
+      ``<inertial><origin xyz rpy/>`` places the centre of mass; the inertia about it is
+      rotated into link axes.
+
+    Raises:
+        ModelError: a missing file, a directory or a device (says which; ``element`` is the
+            path); broken or empty XML (``element`` ``"xml"``); a malformed or unsupported
+            link or joint (floating or planar joints on the chain or a lumped branch, bad
+            numbers, missing limits; names it); a physically impossible body that the chain
+            needs (names the body, the link it was merged into and the chain); a ``base`` or
+            ``tip`` that is not a link of the file (the message lists the nearest link names)
+            or a ``tip`` not below ``base``; no moving joint between them.
+
+    >>> xml = '''<robot name="pendulum">
+    ...   <link name="base"/>
+    ...   <link name="arm"><inertial><mass value="2"/><origin xyz="0 0 -0.5"/>
+    ...     <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.01"/></inertial></link>
+    ...   <joint name="hinge" type="continuous"><parent link="base"/><child link="arm"/>
+    ...     <axis xyz="0 1 0"/></joint>
+    ... </robot>'''
+    >>> r = Robot.from_urdf(xml)
+    >>> r.n, r.kinds, r.links[0].mass, r.tip_name
+    (1, ('revolute',), 2.0, 'arm')
+    """
+    fields = urdf_chain(path_or_xml, base, tip)
+    return Robot(**{**fields, "name": name or fields["name"]}, gravity=gravity)
+
+
+# One docstring for both spellings, so help(Robot.from_urdf) is the full text.
+Robot.from_urdf.__func__.__doc__ = robot_from_urdf.__doc__
 
 
 def _exact(v: Any) -> bool:
@@ -653,9 +538,3 @@ def _rpy(X: np.ndarray) -> np.ndarray:
 
 def _is_identity(X: np.ndarray) -> bool:
     return X.dtype != object and bool(np.array_equal(X, np.eye(4)))
-
-
-def _rebuild(cls, kwargs: dict):
-    """A pickled :class:`Robot`, :class:`Joint` or :class:`Link` made again from its
-    fields (their ``__reduce__``)."""
-    return cls(**kwargs)

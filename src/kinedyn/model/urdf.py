@@ -37,11 +37,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from kinedyn.errors import ModelError
 from kinedyn.model._build import INERTIA_ATOL, combine_bodies
-from kinedyn.model.robot import Joint, Link, Robot
+from kinedyn.model.parts import Joint, Link
 from kinedyn.spatial import rpy_to_matrix
 
 __all__ = ["robot_from_urdf", "MimicJointWarning"]
@@ -94,78 +93,11 @@ class _UJoint:
         return self.type in _MOVING
 
 
-def robot_from_urdf(path_or_xml: str | bytes | os.PathLike, base: str | None = None,
-                    tip: str | None = None, *, name: str | None = None,
-                    gravity: ArrayLike = (0.0, 0.0, -9.81)) -> Robot:
-    """A :class:`~kinedyn.Robot` for the serial chain from link ``base`` to link ``tip`` of a
-    URDF.
-
-    Args:
-        path_or_xml: a file path (``str`` or ``os.PathLike``), the URDF text itself (a string
-            starting with ``<``, after an optional byte-order mark), or its bytes. Files and
-            bytes are decoded as their XML declaration says (``encoding="ISO-8859-1"``),
-            UTF-8 by default.
-        base: the fixed link the chain starts from; default the root link of the tree. The
-            base frame is this link's frame; gravity and every pose are given in it.
-        tip: the end-effector link; ``robot.tool`` is its pose in the last moving link.
-            Default: walking down from ``base``, follow the child whose subtree holds the most
-            moving joints; stop where no child adds a moving joint (the tip is then the link
-            after the last moving joint, fixed links below it not included) or where two
-            children tie (symmetric gripper fingers: the tip is the link they hang from, e.g.
-            Panda's ``panda_hand``). The chosen base and tip show in ``print(robot)``.
-        name: the robot's name; default the ``<robot name=...>`` attribute.
-        gravity: ``(3,)`` [m/s^2] in the base frame.
-
-    How the tree becomes the chain:
-
-    - Joints: the revolute, continuous (revolute with infinite limits) and prismatic joints
-      on the path from ``base`` to ``tip``, in order. Each child link is a robot link whose
-      frame is the URDF joint frame.
-    - Merging: fixed joints on the path are folded into the next moving joint's origin (or
-      into ``robot.tool`` after the last one); their child bodies join the moving link they
-      are rigidly fixed to.
-    - Lumping: every other subtree hanging off a chain link (fingers, sensors, links beyond
-      the tip) is locked at zero and its bodies merged into that link (parallel-axis theorem
-      and rotation); ``robot.lumped`` lists ``(body, into)``. Bodies fixed to the base
-      (before the first moving joint) belong to the ground and are dropped, unchecked.
-    - Mimic joints: a follower on the path moves as an independent joint, one on a lumped
-      branch is locked at zero. Where that differs from the coupling (a follower on the
-      path, or a locked follower whose driver is on the path or whose offset is not 0)
-      :class:`MimicJointWarning` names the follower and its driver.
-    - Inertia: only the bodies that end up in the chain (its links and everything merged or
-      lumped into them) are checked, so an impossible body elsewhere in the file (go1's root
-      ``base``, tiago's ``base_antenna_left_link``) does not stop this chain. Each such body
-      must have sound numbers (mass >= 0, finite symmetric inertia, centre of mass within
-      :data:`kinedyn.model.MAX_LENGTH`); the robot link they are merged into must be a
-      physically possible rigid body (positive semi-definite, triangle inequality), with a
-      tolerance relative to its largest entry plus an absolute floor
-      (:data:`kinedyn.model.INERTIA_ATOL`, so iCub's ``ixz = 2.4e-35`` crumbs pass). A body
-      that is impossible on its own but merged into a possible link (PR2's
-      ``sensor_mount_link``) is accepted, since the dynamics only see the link; when the
-      link is impossible the error names it, the culprit bodies and the chain.
-      ``<inertial><origin xyz rpy/>`` places the centre of mass; the inertia about it is
-      rotated into link axes.
-
-    Raises:
-        ModelError: a missing file, a directory or a device (says which; ``element`` is the
-            path); broken or empty XML (``element`` ``"xml"``); a malformed or unsupported
-            link or joint (floating or planar joints on the chain or a lumped branch, bad
-            numbers, missing limits; names it); a physically impossible body that the chain
-            needs (names the body, the link it was merged into and the chain); a ``base`` or
-            ``tip`` that is not a link of the file (the message lists the nearest link names)
-            or a ``tip`` not below ``base``; no moving joint between them.
-
-    >>> xml = '''<robot name="pendulum">
-    ...   <link name="base"/>
-    ...   <link name="arm"><inertial><mass value="2"/><origin xyz="0 0 -0.5"/>
-    ...     <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.01"/></inertial></link>
-    ...   <joint name="hinge" type="continuous"><parent link="base"/><child link="arm"/>
-    ...     <axis xyz="0 1 0"/></joint>
-    ... </robot>'''
-    >>> r = Robot.from_urdf(xml)
-    >>> r.n, r.kinds, r.links[0].mass, r.tip_name
-    (1, ('revolute',), 2.0, 'arm')
-    """
+def urdf_chain(path_or_xml: str | bytes | os.PathLike, base: str | None = None,
+               tip: str | None = None) -> dict[str, Any]:
+    """The fields of the :class:`~kinedyn.Robot` of the chain from ``base`` to ``tip``
+    (``name`` from the file, ``joints``, ``links``, ``tool``, ``base_name``, ``tip_name``,
+    ``lumped``, ``source``): see :func:`kinedyn.model.robot_from_urdf`, which makes it."""
     root, source = _read(path_or_xml)
     bodies: dict[str, _UBody] = {}
     for e in root.findall("link"):
@@ -247,9 +179,9 @@ def robot_from_urdf(path_or_xml: str | bytes | os.PathLike, base: str | None = N
                 _warn_mimic(j, by_name, on_chain=False)
             stack.append((j.child, i, X_ol @ j.origin))
     links = [_merge(names[i], parts[i], chain, suspects[i]) for i in range(len(rjoints))]
-    return Robot(name or root.get("name") or "urdf_robot", tuple(rjoints), tuple(links),
-                 gravity=gravity, tool=X, base_name=base, tip_name=tip, lumped=tuple(lumped),
-                 source=source)
+    return dict(name=root.get("name") or "urdf_robot", joints=tuple(rjoints),
+                links=tuple(links), tool=X, base_name=base, tip_name=tip, lumped=tuple(lumped),
+                source=source)
 
 
 def _known_link(link: Any, role: str, bodies: dict[str, _UBody]) -> None:

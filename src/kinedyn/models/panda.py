@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 
 from kinedyn.model._build import combine_bodies
-from kinedyn.model.dh import DHRow, robot_from_dh
-from kinedyn.model.robot import Robot
+from kinedyn.model.dh import DHRow
+from kinedyn.model.robot import Robot, robot_from_dh
 from kinedyn.models._params import parameters_of
 
 __all__ = ["panda", "PANDA_FLANGE", "PANDA_HAND"]

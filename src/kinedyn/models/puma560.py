@@ -5,8 +5,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinedyn.model.dh import DHRow, robot_from_dh
-from kinedyn.model.robot import Robot
+from kinedyn.model.dh import DHRow
+from kinedyn.model.robot import Robot, robot_from_dh
 from kinedyn.models._params import parameters_of
 
 __all__ = ["puma560", "MotorData", "PUMA560_MOTORS", "PUMA560_LINK1_MASS", "PUMA560_DELTA3",

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinedyn.model.dh import DHRow, robot_from_dh
-from kinedyn.model.robot import Robot
+from kinedyn.model.dh import DHRow
+from kinedyn.model.robot import Robot, robot_from_dh
 from kinedyn.models._params import parameters_of
 
 __all__ = ["stanford", "STANFORD_ARMATURE"]

@@ -6,8 +6,8 @@ from typing import Sequence
 
 import numpy as np
 
-from kinedyn.model.dh import DHRow, robot_from_dh
-from kinedyn.model.robot import Joint, Link, Robot
+from kinedyn.model.dh import DHRow
+from kinedyn.model.robot import Joint, Link, Robot, robot_from_dh
 from kinedyn.models._params import parameters_of
 from kinedyn.spatial import make_pose, pose_inverse, rot_z, rpy_to_matrix
 
