@@ -234,6 +234,21 @@ def law_kernel(ctrl: int, clamp: bool):
     return kernel
 
 
+def simulate_kernel_is_compiled(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> bool:
+    """Whether :func:`simulate_kernel` of these numbers is compiled already, in this process
+    or in the disk cache (then a run loads it instead of compiling): the index of its
+    cache entry is read, nothing is compiled."""
+    from kinedyn.kernels._jit import ensure_cache
+
+    loop = simulate_kernel(J, G, flags, Jc, Gc, ctrl, clamp)
+    if loop.overloads:
+        return True
+    try:
+        return bool(ensure_cache(loop)._cache_file._load_index())
+    except Exception:  # no disk cache (a read-only install): not compiled
+        return False
+
+
 def simulate_kernel(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool):
     """``simulate_rows`` (the loop's signature) with the ABA of the plant ``J, G`` (drive
     terms of ``flags``) and the gravity of the controller's model ``Jc, Gc`` generated,

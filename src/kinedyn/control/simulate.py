@@ -52,6 +52,9 @@ INTERRUPTED_MESSAGE = "interrupted (KeyboardInterrupt)"
 PROGRESS_DELAY = 2.0
 # Steps of the compiled loop between two looks at the progress bar and at Ctrl-C.
 CHUNK_STEPS = 200_000
+# codegen="auto" generates code for a run of at least this many integrator steps (all runs
+# of a batch together): about 10 s of compilation against ~5 us saved a step on a 6-DoF arm.
+AUTO_CODEGEN_STEPS = 2_000_000
 
 
 class StepSizeWarning(RuntimeWarning):
@@ -84,6 +87,8 @@ class SimulationResult:
         method: the integrator.
         stop_time: [s] (``(B,)``) where a stopped run stopped (NaN when it did not); the
             samples after it are NaN.
+        codegen: whether the run used code generated for this robot and law (see
+            ``simulate``'s ``codegen``; False on the generic and the Python paths).
     """
 
     t: np.ndarray
@@ -99,6 +104,7 @@ class SimulationResult:
     message: str = ""
     method: str = ""
     stop_time: Any = field(default=np.nan)
+    codegen: bool = False
 
     def __bool__(self) -> bool:
         return bool(np.all(self.success))
@@ -137,7 +143,7 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
              rtol: float = 1e-8, atol: float = 1e-10, substeps: int = 1,
              friction: bool = False, armature: bool = False, joint_limits: str = "ignore",
              progress: bool | None = None, max_steps: int | None = None,
-             codegen: bool = False) -> SimulationResult:
+             codegen: bool | str = "auto") -> SimulationResult:
     """Integrate the robot's dynamics from ``(q0, qd0)`` over the output times ``t``.
 
     Args:
@@ -186,13 +192,17 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
             a second Ctrl-C raises at once).
         max_steps: adaptive methods: stop (``success=False``, saying so) after this many
             steps of the integrator, per run; None: no limit (the bar shows the progress).
-        codegen: the compiled loop runs on code generated for this robot: its ABA and the
-            controller model's gravity as straight-line code with the robot's numbers built
-            in (2-5x faster kernels; results agree with the generic loop to rounding, about
-            1e-14 relative). It is compiled once per robot and cached on disk (a few
-            seconds the first time; :mod:`kinedyn._cache` says where). For one
-            robot (not a stack) on the compiled path: a fixed-step method, a built-in
-            controller or none, a constant ``tau``.
+        codegen: True: the compiled loop runs on code generated for this robot: its ABA and
+            the controller model's gravity as straight-line code with the robot's numbers
+            built in (2-5x faster kernels; results agree with the generic loop to rounding,
+            about 1e-14 relative). It is compiled once per robot and law and cached on disk
+            (about 10 s the first time; :mod:`kinedyn._cache` says where). For one robot
+            (not a stack) on the compiled path: a fixed-step method, a built-in controller
+            or none, a constant ``tau``. ``"auto"`` (default): generated code where it can
+            run and pays, that is where it is already compiled for this robot and law, or
+            the run has at least ``AUTO_CODEGEN_STEPS`` steps (enough to earn its
+            compilation); the generic compiled loop otherwise. False: never.
+            ``result.codegen`` says which ran.
 
     Returns:
         :class:`SimulationResult`.
@@ -273,11 +283,14 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
     if method not in FIXED and method not in ADAPTIVE:
         raise ArgumentError("method", method, f"method must be one of {tuple(FIXED)} or "
                             f"{ADAPTIVE}, given {method!r}")
-    if codegen and not fast:
+    if codegen not in (True, False, "auto"):
+        raise ArgumentError("codegen", codegen, "codegen must be True, False or 'auto', "
+                            f"given {codegen!r}")
+    if codegen is True and not fast:
         raise ArgumentError("codegen", codegen, "codegen=True runs in the compiled loop only: "
                             f"a fixed-step method {tuple(FIXED)}, a built-in controller or "
                             "none, and a constant tau")
-    if codegen and stacked:
+    if codegen is True and stacked:
         raise ArgumentError("codegen", codegen, "codegen=True builds one robot's "
                             "numbers into the code: it cannot run a stack of robots")
     if not fast:
@@ -292,7 +305,7 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
     if fast:
         return _compiled_run(robots, Q0, QD0, t, controller, tau_ff, FIXED[method],
                              int(substeps), friction, armature, joint_limits, progress,
-                             batch, method, bool(codegen), stability)
+                             batch, method, codegen, stability)
     runs, interrupted = [], False
     # a batch's bar counts the runs; one run's, its samples or its simulated time
     bar = _bar(progress, B, f"simulate ({method}, {B} runs)", "run") if B > 1 else None
@@ -639,11 +652,15 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
     tc = c(t)
     from kinedyn.control import _codegen
 
+    clamp = joint_limits == "clamp"
+    if codegen == "auto":
+        codegen = len(robots) == 1 and (B * (T - 1) * nsub >= AUTO_CODEGEN_STEPS
+                                        or _codegen.simulate_kernel_is_compiled(
+                                            Js[0], Gs[0], flags, Jc, Gc, ctrl, clamp))
     if codegen:
-        loop = _codegen.simulate_kernel(Js[0], Gs[0], flags, Jc, Gc, ctrl,
-                                        joint_limits == "clamp")
+        loop = _codegen.simulate_kernel(Js[0], Gs[0], flags, Jc, Gc, ctrl, clamp)
     else:
-        loop = _codegen.law_kernel(ctrl, joint_limits == "clamp")
+        loop = _codegen.law_kernel(ctrl, clamp)
     # A long run is cut into chunks of about CHUNK_STEPS steps (at least 16 outputs, so
     # that a big batch's per-chunk scratch stays small), for the progress bar and for
     # Ctrl-C; the state carries over, bit for bit.
@@ -697,11 +714,11 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
                    f"{results[int(np.argmin(ok))]}")
         return SimulationResult(t, oq, oqd, oqdd, otau, oE, oV if has_v else None,
                                 oVd if has_v else None, oz if z0.size else None, ok, message,
-                                method, t_stop)
+                                method, t_stop, codegen=bool(codegen))
     return SimulationResult(t, oq[0], oqd[0], oqdd[0], otau[0], oE[0],
                             oV[0] if has_v else None, oVd[0] if has_v else None,
                             oz[0] if z0.size else None, bool(ok[0]), results[0], method,
-                            float(t_stop[0]))
+                            float(t_stop[0]), codegen=bool(codegen))
 
 
 def _message(robot, status, t_stop, q, note="", t_end=np.nan) -> str:
