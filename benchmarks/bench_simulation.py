@@ -208,6 +208,47 @@ def run(quick: bool = False) -> list[dict]:
                      "sims_per_s": B / dt, "steps_per_s": B * steps / dt})
     rows.append(_floor(robot, steps))
     rows.append(_floor(robot, steps, generated=True))
+    rows += _default_call("ur5", to_pinocchio)
+    return rows
+
+
+def _default_call(name: str, to_pinocchio) -> list[dict]:
+    """The default ``kd.simulate`` (no codegen flag: ``"auto"``) of ``name`` under PD +
+    gravity, 2 s at 1 kHz, RK4, warm (its generated loop compiled by an earlier run, as
+    after a first long run or ``codegen=True``), and cold in this process for the generic
+    loop, against the Python RK4 loop over Pinocchio."""
+    robot = kd.models.load(name)
+    model, _ = to_pinocchio(robot)
+    model.armature = np.zeros(robot.n)
+    model.damping = np.zeros(robot.n)
+    data = model.createData()
+    m = np.diag(kd.mass_matrix(robot, np.zeros(robot.n)))
+    Kp, Kd = m * 64.0, m * 16.0
+    q_des = np.linspace(0.3, -0.3, robot.n)
+    ctl = PDGravity(robot, Kp, Kd, q_des)
+    t = np.linspace(0.0, 2.0, 2001)
+    q0, qd0 = np.zeros(robot.n), np.zeros(robot.n)
+
+    def best(fn, repeat=5):
+        fn()
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            out = fn()
+            times.append(time.perf_counter() - t0)
+        return min(times), out
+
+    anchor, (qp, _) = best(lambda: _pin_rk4(model, data, q0.copy(), qd0.copy(), Kp, Kd,
+                                            q_des, 1e-3, 2000), repeat=2)
+    rows = []
+    generic, res = best(lambda: simulate(robot, q0, qd0, t, ctl, method="rk4", codegen=False))
+    rows.append(row(name, "RK4 PD+g 2 s @1kHz, generic loop", "out 1 kHz", generic * 1e6,
+                    "pinocchio", anchor * 1e6))
+    simulate(robot, q0, qd0, t, ctl, method="rk4", codegen=True)  # compiled (or loaded)
+    default, res = best(lambda: simulate(robot, q0, qd0, t, ctl, method="rk4"))
+    assert res.codegen and np.allclose(res.q[-1], qp, atol=1e-9)
+    rows.append(row(name, "RK4 PD+g 2 s @1kHz, default (auto), warm", "out 1 kHz",
+                    default * 1e6, "pinocchio", anchor * 1e6))
     return rows
 
 

@@ -8,8 +8,9 @@ for the robots at hand (:mod:`kinedyn.dynamics._generated`),
 ``control`` calls the one law, and the loop's source is compiled again with these in
 place, as a module written to a cache directory: numba caches its compiled code beside it,
 so a robot and law compile once per machine. The module's name is a hash of its source,
-which holds the robot's numbers, the loop as this version of kinedyn has it, and a digest
-of the kernels it calls (numba's cache would not see a change in those).
+which holds the robot's numbers and the loop as this version of kinedyn has it; the
+cache of its functions is stamped with the kinedyn modules it imports
+(:mod:`kinedyn.kernels._diskcache`), so a changed callee recompiles it.
 
 With a law that allocates nothing (none, PD, PD + gravity and computed torque, on the
 generated gravity and RNEA) and no hard stops, the steps and the law (and the records,
@@ -23,9 +24,6 @@ The directory is ``generated`` under kinedyn's cache (:mod:`kinedyn._cache`:
 """
 from __future__ import annotations
 
-import functools
-import hashlib
-import importlib
 import inspect
 import re
 import threading
@@ -108,22 +106,6 @@ _loops: dict = {}  # the robots' numbers -> the module's loop
 _lock = threading.Lock()
 
 
-_DEPENDS = ("kinedyn.compiled", "kinedyn.kernels._jit", "kinedyn.kernels.algebra",
-            "kinedyn.kernels.joint", "kinedyn.kernels.passes", "kinedyn.dynamics._kernels",
-            "kinedyn.dynamics._regressor_kernels", "kinedyn.trajectory._pp")
-
-
-@functools.cache
-def _depends() -> str:
-    """A digest of the sources the generated module calls into: numba's cache of a module
-    does not notice a change in its callees' files, so a changed callee must change the
-    module's name."""
-    h = hashlib.sha256()
-    for name in _DEPENDS:
-        h.update(inspect.getsource(importlib.import_module(name)).encode())
-    return h.hexdigest()[:16]
-
-
 def _control(ctrl: int, refcount: bool) -> str:
     """The source of a ``control`` that calls the law ``ctrl`` alone."""
     law = "" if _LAWS[ctrl] is None else ("    _reference(breaks, coeffs, t, q, qd, R)\n"
@@ -187,7 +169,7 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     tail += [_light(src, light) for src in sources.values()]
     if light:
         tail.append(_NO_CLAMP)
-    return (loop.replace(_LOOP_IMPORT, "") + f"\n# calls into kinedyn sources {_depends()}\n"
+    return (loop.replace(_LOOP_IMPORT, "") + "\n"
             + _HEADER.format(generic=", ".join(generic))
             + "\n\n".join(generated) + "\n" + "\n".join(tail))
 
@@ -203,8 +185,7 @@ def dynamics_kernels(J, G, flags: int = 0):
     each with the layer's signature (:mod:`kinedyn.dynamics._generated`)."""
     from kinedyn.dynamics import _generated as g
 
-    return load(f"# calls into kinedyn sources {_depends()}\n"
-                "from kinedyn.kernels._jit import kernel\n" + _IMPORTS + "\n\n".join(
+    return load("from kinedyn.kernels._jit import kernel\n" + _IMPORTS + "\n\n".join(
         [g.aba_source(J, G, flags)[0], g.rnea_source(J, G)[0], g.gravity_source(J, G)[0],
          g.kinetic_source(J, G)[0], g.potential_source(J, G)[0]]))
 
@@ -224,7 +205,7 @@ def law_kernel(ctrl: int, clamp: bool):
     loop = inspect.getsource(_kernels)
     tail = _control(ctrl, refcount=True) + ("" if clamp else _NO_CLAMP)
     try:
-        kernel = load(loop + f"\n# calls into kinedyn sources {_depends()}\n"
+        kernel = load(loop + "\n"
                       "# --- one law, on the layer's kernels (kinedyn.control._codegen) ---\n"
                       + tail).simulate_rows
     except KinedynError:
