@@ -236,3 +236,26 @@ def test_nothing_below_the_command_line_prints():
                     and node.func.id == "print"):
                 calls.append(f"{name}:{node.lineno}")
     assert not calls, calls
+
+
+@pytest.mark.parametrize("module", ["kinedyn.model", "kinedyn.model.parts", "kinedyn.model.dh",
+                                    "kinedyn.model.urdf", "kinedyn.model.robot",
+                                    "kinedyn.models", "kinedyn._call"])
+def test_moved_names_are_where_the_modules_say(module):
+    """Code moved to break the cycles: every module still has what its ``__all__`` lists,
+    and the public names stay where users import them from."""
+    import importlib
+
+    mod = importlib.import_module(module)
+    missing = [n for n in getattr(mod, "__all__", ()) if not hasattr(mod, n)]
+    assert not missing, (module, missing)
+
+
+def test_public_names_stay_where_users_import_them():
+    from kinedyn import _call, model
+
+    for name in ("Robot", "Joint", "Link", "DHRow", "robot_from_dh", "robot_from_urdf"):
+        assert getattr(kinedyn.model, name) is getattr(model.robot, name), name
+    assert kinedyn.Joint is model.parts.Joint and kinedyn.Robot.from_urdf.__doc__
+    # one name lookup, the same object everywhere
+    assert kinedyn.as_robot is kinedyn.models.as_robot is _call.as_robot

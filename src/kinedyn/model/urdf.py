@@ -19,7 +19,7 @@ How the tree becomes a :class:`~kinedyn.Robot`:
   (before the first moving joint) are part of the ground: they move nothing and are dropped.
 - ``robot.tool`` is the fixed transform from the last moving link to ``tip``.
 - Only the bodies the chain carries are validated, and the merged links must be rigid
-  bodies (see :func:`robot_from_urdf`).
+  bodies (see :func:`kinedyn.model.robot_from_urdf`).
 
 Inertia: ``<inertial><origin xyz rpy/>`` places the inertial frame ``C`` in the link frame
 ``L``; the centre of mass is ``xyz`` and the inertia about it, in link axes, is
@@ -43,7 +43,7 @@ from kinedyn.model._build import INERTIA_ATOL, combine_bodies
 from kinedyn.model.parts import Joint, Link
 from kinedyn.spatial import rpy_to_matrix
 
-__all__ = ["robot_from_urdf", "MimicJointWarning"]
+__all__ = ["urdf_chain", "MimicJointWarning"]
 
 
 class MimicJointWarning(UserWarning):
