@@ -203,6 +203,19 @@ def test_floors_import_downwards():
     assert not up, "\n".join(up)
 
 
+def test_no_cycle_among_floors():
+    """Floors of one rank (kinematics and dynamics, identification and properties, ...) do
+    not import each other both ways either; the command line (cli.py and its commands/) is
+    one floor."""
+    edges, where = import_graph()
+    one = {"commands": "cli", "__main__": "cli"}
+    floor = lambda m: one.get(_floor(m), _floor(m))  # noqa: E731
+    graph: dict[str, set[str]] = defaultdict(set)
+    for a, ts in edges.items():
+        graph[floor(a)].update(floor(b) for b in ts if floor(b) != floor(a))
+    assert not _cycles(dict(graph)), _cycles(dict(graph))
+
+
 def test_spatial_knows_no_robot_and_dynamics_no_control():
     edges, _ = import_graph()
 
