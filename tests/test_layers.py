@@ -207,7 +207,7 @@ def test_no_cycle_among_floors():
     """Floors of one rank (kinematics and dynamics, identification and properties, ...) do
     not import each other both ways either; the command line (cli.py and its commands/) is
     one floor."""
-    edges, where = import_graph()
+    edges, _ = import_graph()
     one = {"commands": "cli", "__main__": "cli"}
     floor = lambda m: one.get(_floor(m), _floor(m))  # noqa: E731
     graph: dict[str, set[str]] = defaultdict(set)
