@@ -272,3 +272,21 @@ def test_public_names_stay_where_users_import_them():
     assert kinedyn.Joint is model.parts.Joint and kinedyn.Robot.from_urdf.__doc__
     # one name lookup, the same object everywhere
     assert kinedyn.as_robot is kinedyn.models.as_robot is _call.as_robot
+
+
+def test_the_name_lookup_is_one_cached_function_in_models():
+    """``kd.as_robot`` is the lookup of kinedyn.models, which loads a built-in once per name
+    (the wrappers of every public function go through it) and names a bad argument."""
+    from kinedyn import models
+
+    ur5 = kinedyn.as_robot("ur5")
+    assert kinedyn.as_robot("ur5") is ur5 is models.as_robot("ur5")
+    assert ur5.name == "ur5" and kinedyn.as_robot(ur5) is ur5
+    assert models.load("ur5") is not ur5  # load builds; the lookup keeps one
+    with pytest.raises(kinedyn.ArgumentError, match="unknown built-in model 'ur6'; nearest: "
+                                                    "ur5") as info:
+        kinedyn.as_robot("ur6")
+    assert info.value.name == "robot" and "ur6" not in models._BY_NAME
+    with pytest.raises(kinedyn.ArgumentError, match="expected a kinedyn.Robot or a built-in "
+                                                    "model name .*given list"):
+        kinedyn.as_robot(["ur5"])
