@@ -8,6 +8,7 @@ tests/test_layers.py).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+
 import numpy as np
 
 from kinedyn.errors import ModelError, ShapeError
