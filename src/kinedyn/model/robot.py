@@ -31,7 +31,7 @@ import dataclasses
 import html
 import os
 import types
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
@@ -491,8 +491,8 @@ def robot_from_urdf(path_or_xml: str | bytes | os.PathLike, base: str | None = N
     >>> r.n, r.kinds, r.links[0].mass, r.tip_name
     (1, ('revolute',), 2.0, 'arm')
     """
-    fields = urdf_chain(path_or_xml, base, tip)
-    return Robot(**{**fields, "name": name or fields["name"]}, gravity=gravity)
+    chain = urdf_chain(path_or_xml, base, tip)
+    return Robot(**{**chain, "name": name or chain["name"]}, gravity=gravity)
 
 
 # One docstring for both spellings, so help(Robot.from_urdf) is the full text.
