@@ -99,6 +99,34 @@ class BaseParameters:
         return (f"{self.rank} base parameters of {self.size} (tol {self.tol:g}, "
                 f"{self.samples} samples):\n{self.table()}")
 
+    def _summary(self):
+        """``(title, rows)`` of the printouts: the first regroupings, not the matrices."""
+        from kinedyn import _summary as s
+
+        drives = [w for w, on in (("armature", self.armature), ("friction", self.friction))
+                  if on]
+        title = (f"BaseParameters of {self.robot_name or 'a robot'}: {self.rank} of "
+                 f"{self.size} parameters" + (f" (with {' and '.join(drives)})"
+                                              if drives else ""))
+        rows = [(f"b{k + 1}", name) for k, name in enumerate(self.names[:s.MAX_ENTRIES])]
+        if self.rank > s.MAX_ENTRIES:
+            rows.append(("...", f"{self.rank - s.MAX_ENTRIES} more: .table() lists all"))
+        rows += [("tol", f"{self.tol:g} ({self.samples} samples)"),
+                 ("residual", f"{self.residual:.3g}"),
+                 ("arrays", f"independent {s.shape(self.independent)}, regroup "
+                  f"{s.shape(self.regroup)}")]
+        return title, rows
+
+    def __repr__(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.text(*self._summary())
+
+    def _repr_html_(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.table(*self._summary())
+
 
 def _limits(robot):
     """Position box, velocity and acceleration bounds for random motions (defaults where the

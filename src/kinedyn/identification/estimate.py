@@ -94,6 +94,36 @@ class IdentificationResult:
         Y = _linear.full_regressor(self.robot, *flat, self.base.armature, self.base.friction)
         return (Y[..., self.base.independent] @ self.theta_base).reshape(batch + (-1,))
 
+    def _summary(self):
+        """``(title, rows)`` of the printouts: the fit's quality, not the residuals."""
+        from kinedyn import _summary as s
+
+        title = (f"IdentificationResult ({self.method}, "
+                 f"{'success' if self.success else 'failed'}): {self.theta_base.size} base "
+                 f"parameters from {self.samples} samples")
+        rel = self.relative_std
+        rel = rel[np.isfinite(rel)]
+        rows = [("message", self.message),
+                ("theta_base", s.vec(self.theta_base)),
+                ("std", s.vec(self.std, 3)),
+                ("worst std/|b|", f"{rel.max():.3g}" if rel.size else "n/a"),
+                ("sigma", s.vec(self.sigma, 3)),
+                ("cond", f"{self.cond:.4g}"),
+                ("residual RMS", f"{float(np.sqrt(np.mean(np.square(self.residual)))):.4g}"
+                 if np.size(self.residual) else "n/a"),
+                ("table", ".table() lists each parameter with its regrouping")]
+        return title, rows
+
+    def __repr__(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.text(*self._summary())
+
+    def _repr_html_(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.table(*self._summary())
+
     def table(self, truth=None, digits: int = 6) -> str:
         """A readable table of the estimate; with ``truth`` (the true full ``θ``, or the true
         base parameters), its error in units of ``std`` too."""

@@ -119,6 +119,44 @@ class AnalyticIKResult:
     def __len__(self) -> int:
         return int(self.q.shape[-2])
 
+    def _summary(self):
+        """``(title, rows)`` of the printouts: the solutions, not the padded arrays."""
+        from kinedyn import _summary as s
+
+        n = self.q.shape[-1]
+        if self.q.ndim > 2:  # a batch of targets
+            counts = np.asarray(self.count)
+            title = (f"AnalyticIKResult: {counts.size} targets {self.q.shape[:-2]}, "
+                     f"{int(counts.min())} to {int(counts.max())} solutions each, {n} joints")
+            rows = [("unreachable", f"{int(np.sum(counts == 0))} of {counts.size} targets"),
+                    ("arrays", f"q {s.shape(self.q)}; singular, valid "
+                     f"{s.shape(self.valid)}; count, distance {s.shape(self.count)}")]
+        else:
+            k = int(self.count)
+            sing = int(np.sum(self.singular[self.valid]))
+            title = (f"AnalyticIKResult: {k} solution{'s' if k != 1 else ''}"
+                     + (f" ({sing} singular)" if sing else "") + f", {n} joints")
+            rows = [(f"q[{r}]" + (" singular" if self.singular[r] else ""), s.vec(self.q[r]))
+                    for r in range(self.q.shape[0]) if self.valid[r]]
+            if k == 0:
+                rows.append(("distance", f"{float(self.distance):.4g} m"))
+        if np.any(self.multi_turn):
+            rows.append(("multi_turn", ", ".join(f"q{j + 1}" for j in
+                                                 np.flatnonzero(self.multi_turn))))
+        if self.q.ndim == 2:
+            rows.append(("message", self.message))
+        return title, rows
+
+    def __repr__(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.text(*self._summary())
+
+    def _repr_html_(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.table(*self._summary())
+
 
 def _setup(robot) -> dict:
     """Per-robot data (cached): packed arrays, the kernel's geometry vector, limits."""
