@@ -84,6 +84,9 @@ class SimulationResult:
         method: the integrator.
         stop_time: [s] (``(B,)``) where a stopped run stopped (NaN when it did not); the
             samples after it are NaN.
+        reference: the built-in controller's reference, a :mod:`kinedyn.trajectory`
+            object (a set point is ``trajectory.constant``): what ``kinedyn.plot`` draws
+            dashed, and the tracking error ``reference.q(t) - q``; None without one.
     """
 
     t: np.ndarray
@@ -99,9 +102,51 @@ class SimulationResult:
     message: str = ""
     method: str = ""
     stop_time: Any = field(default=np.nan)
+    reference: Any = field(default=None, repr=False, compare=False)
 
     def __bool__(self) -> bool:
         return bool(np.all(self.success))
+
+    def _summary(self):
+        """``(title, rows)`` of the printouts: shapes and end values, not whole arrays."""
+        from kinedyn import _summary as s
+
+        ok = np.asarray(self.success, dtype=bool)
+        T, n = self.t.size, self.q.shape[-1]
+        runs = f"{ok.size} runs, {int(ok.sum())} succeeded" if self.q.ndim == 3 else (
+            "success" if ok.all() else "failed")
+        title = (f"SimulationResult ({runs}): {self.method or 'simulation'}, {T} samples, "
+                 f"t = {self.t[0]:.4g} .. {self.t[-1]:.4g} s, {n} joints")
+        msg = self.message if isinstance(self.message, str) else np.ravel(self.message)[0]
+        rows = [("message", msg)]
+        if self.q.ndim == 2:
+            rows += [("q(end)", s.vec(self.q[-1])), ("qd(end)", s.vec(self.qd[-1])),
+                     ("energy", s.span(self.energy, "J"))]
+            if self.V is not None:
+                rows.append(("V", s.span(self.V)))
+            if np.isfinite(self.stop_time):
+                rows.append(("stopped at", f"{float(self.stop_time):.6g} s"))
+        rows.append(("arrays", f"t {s.shape(self.t)}; q, qd, qdd, tau {s.shape(self.q)}; "
+                     f"energy{', V, Vdot' if self.V is not None else ''} "
+                     f"{s.shape(self.energy)}"
+                     + (f"; theta_hat {s.shape(self.theta_hat)}"
+                        if self.theta_hat is not None else "")))
+        if self.reference is not None:
+            c = getattr(self.reference, "coeffs", None)
+            point = c is not None and not np.any(np.asarray(c)[..., 1:])
+            rows.append(("reference", f"set point {s.vec(self.reference.q(self.t[0]))}"
+                         if point else repr(self.reference)))
+        return title, rows
+
+    def __repr__(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.text(*self._summary())
+
+    def _repr_html_(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.table(*self._summary())
 
 
 def _times(t) -> np.ndarray:
@@ -290,9 +335,9 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
         stability = _check_step(robots, stacked, controller, tau_fn, tau_ff, t, Q0, QD0,
                                 int(substeps), method, friction, armature)
     if fast:
-        return _compiled_run(robots, Q0, QD0, t, controller, tau_ff, FIXED[method],
-                             int(substeps), friction, armature, joint_limits, progress,
-                             batch, method, bool(codegen), stability)
+        return _referenced(controller, _compiled_run(
+            robots, Q0, QD0, t, controller, tau_ff, FIXED[method], int(substeps), friction,
+            armature, joint_limits, progress, batch, method, bool(codegen), stability))
     runs, interrupted = [], False
     # a batch's bar counts the runs; one run's, its samples or its simulated time
     bar = _bar(progress, B, f"simulate ({method}, {B} runs)", "run") if B > 1 else None
@@ -310,9 +355,16 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
             bar.update(1)
     if bar is not None:
         bar.close()
-    if not batch:
-        return runs[0]
-    return _stack(runs, t, method)
+    return _referenced(controller, runs[0] if not batch else _stack(runs, t, method))
+
+
+def _referenced(controller, res: SimulationResult) -> SimulationResult:
+    """``res`` with its built-in controller's reference (the plots draw it)."""
+    from kinedyn.control.controllers import Controller
+
+    if isinstance(controller, Controller):
+        res.reference = controller.reference
+    return res
 
 
 def _tol(x, name):
@@ -725,13 +777,13 @@ def _message(robot, status, t_stop, q, note="", t_end=np.nan) -> str:
 
 
 def _bar(progress, total, desc: str, unit: str):
-    """A tqdm bar on stderr: at once for ``progress=True``, after ``PROGRESS_DELAY`` s of
-    wall time for None (only a long run shows one), none for False."""
-    if progress is False:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:
+    """A tqdm bar on stderr (in Jupyter its notebook bar, where ipywidgets draws one): at
+    once for ``progress=True``, after ``PROGRESS_DELAY`` s of wall time for None (only a
+    long run shows one), none for False."""
+    from kinedyn._progress import tqdm_class
+
+    tqdm = None if progress is False else tqdm_class()
+    if tqdm is None:
         return None
     import sys
 
