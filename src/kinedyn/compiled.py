@@ -11,13 +11,16 @@ cols   meaning
 0:9    ``R_origin`` row-major: rotation of link frame ``i`` in frame ``i-1`` at q = 0
 9:12   ``p_origin`` [m]: its position
 12:15  unit joint axis, in link frame ``i``
-15:18  a point of a revolute axis [m], in link frame ``i`` (0 for prismatic joints)
-18     kind: ``REVOLUTE`` (0.0) or ``PRISMATIC`` (1.0)
+15:18  a point of a revolute or helical axis [m], in link frame ``i`` (0 for prismatic
+       joints)
+18     kind: ``REVOLUTE`` (0.0), ``PRISMATIC`` (1.0) or ``HELICAL`` (2.0)
 19:29  inertial parameters of link ``i``, ``[m, mc(3), Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``,
        inertia about the link frame origin, in link axes
 29     armature (reflected rotor inertia)
 30     viscous friction coefficient
 31     Coulomb friction
+32     pitch [m/rad] of a helical joint (0 for the other kinds)
+33     gear: the joint's motion per unit of q (1 unless the model says otherwise)
 ====== =========================================================================
 
 ``G`` (float64, shape ``(NG,)``): ``0:3`` gravity in the base frame, ``3:12`` the tool
@@ -31,7 +34,7 @@ import numpy as np
 
 from kinedyn.errors import ModelError
 
-__all__ = ["CompiledRobot", "compiled", "REVOLUTE", "PRISMATIC"]
+__all__ = ["CompiledRobot", "compiled", "REVOLUTE", "PRISMATIC", "HELICAL"]
 
 # Column offsets; numba reads module-level ints as compile-time constants.
 C_R = 0
@@ -43,7 +46,9 @@ C_INERTIA = 19
 C_ARMATURE = 29
 C_DAMPING = 30
 C_FRICTION = 31
-NJ = 32
+C_PITCH = 32
+C_GEAR = 33
+NJ = 34
 
 G_GRAVITY = 0
 G_TOOL_R = 3
@@ -52,6 +57,7 @@ NG = 15
 
 REVOLUTE = 0.0
 PRISMATIC = 1.0
+HELICAL = 2.0
 
 
 @dataclass(frozen=True)
@@ -86,12 +92,17 @@ def _pack(robot) -> CompiledRobot:
         if joint.kind == "revolute":
             J[i, C_POINT:C_POINT + 3] = joint.point
             J[i, C_KIND] = REVOLUTE
+        elif joint.kind == "helical":
+            J[i, C_POINT:C_POINT + 3] = joint.point
+            J[i, C_KIND] = HELICAL
+            J[i, C_PITCH] = joint.pitch
         else:
             J[i, C_KIND] = PRISMATIC
         J[i, C_INERTIA:C_INERTIA + 10] = link.parameters()
         J[i, C_ARMATURE] = joint.armature
         J[i, C_DAMPING] = joint.damping
         J[i, C_FRICTION] = joint.friction
+        J[i, C_GEAR] = joint.gear
     G = np.zeros(NG)
     G[G_GRAVITY:G_GRAVITY + 3] = robot.gravity
     G[G_TOOL_R:G_TOOL_R + 9] = robot.tool[:3, :3].ravel()

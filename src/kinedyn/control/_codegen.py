@@ -31,7 +31,7 @@ import re
 import threading
 
 from kinedyn._cache import load_module
-from kinedyn.compiled import C_KIND
+from kinedyn.compiled import C_GEAR, C_KIND
 from kinedyn.errors import KinedynError
 from kinedyn.control._kernels import (
     COMPUTED_TORQUE,
@@ -172,7 +172,8 @@ def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     # too) when the energies are generated as well.
     names = _STEP + (_RUN if same else ())
     sources = {name: inspect.getsource(getattr(_kernels, name)) for name in names}
-    if ctrl in _SHARING and (J[:, C_KIND] == Jc[:, C_KIND]).all():
+    # (the cos and sin are of gear * q: the gears must agree too)
+    if ctrl in _SHARING and (J[:, [C_KIND, C_GEAR]] == Jc[:, [C_KIND, C_GEAR]]).all():
         # The law's dynamics and the plant's ABA are at the same q: one cos and sin each.
         law_fn, old, new, source_fn = _SHARING[ctrl]
         shared = getattr(g, source_fn)(Jc, Gc, new.split("(")[0], "share")[0]

@@ -79,6 +79,13 @@ def model_difference(model, plant, *, rtol: float = 1e-9) -> str:
                 "axis" if c >= C_AXIS else "origin position" if c >= C_P else
                 "origin rotation")
         return f"joint {joint!r} {what}: {x:.6g} vs {y:.6g}"
+    from kinedyn.compiled import C_PITCH
+
+    bad = off(a.J[:, C_PITCH], b.J[:, C_PITCH])
+    if bad.any():
+        i = int(np.argmax(bad))
+        return (f"joint {model.joints[i].name!r} pitch: {a.J[i, C_PITCH]:.6g} vs "
+                f"{b.J[i, C_PITCH]:.6g}")
     bad = off(a.G[:3], b.G[:3])
     if bad.any():
         return f"gravity: {np.round(a.G[:3], 6).tolist()} vs {np.round(b.G[:3], 6).tolist()}"

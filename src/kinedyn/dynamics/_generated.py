@@ -26,12 +26,15 @@ from kinedyn.compiled import (
     C_AXIS,
     C_DAMPING,
     C_FRICTION,
+    C_GEAR,
     C_INERTIA,
     C_KIND,
     C_P,
+    C_PITCH,
     C_POINT,
     C_R,
     G_GRAVITY,
+    HELICAL,
     PRISMATIC,
 )
 from kinedyn.dynamics._kernels import ARMATURE, FRICTION
@@ -89,11 +92,13 @@ def _T(A):
 # --- the joint transform ----------------------------------------------------------------
 
 def _frames(J):
-    """Per joint ``(R0, p0, a, prismatic, inertia)``, with each link's frame moved onto its
-    joint's axis: the packed frame of link ``i`` has the axis through the point ``r_i``;
-    here the frame ``i'`` is the packed one shifted by ``r_i`` (same axes), so the joint is
-    a rotation about an axis through the origin, ``S = (0, a)``, with no translation
-    depending on ``q``. The origins become ``Trans(-r_{i-1}) origin_i Trans(r_i)`` and the
+    """Per joint ``(R0, p0, a, kind, inertia, gear)`` (``kind``: True for prismatic, False
+    for revolute, the pitch [m/rad] of a helical joint as a float), with each link's frame
+    moved onto its joint's axis: the packed frame of link ``i`` has the axis through the
+    point ``r_i``; here the frame ``i'`` is the packed one shifted by ``r_i`` (same axes), so
+    the joint is a rotation about an axis through the origin, ``S = (0, a)`` (``(h a, a)``
+    for a helical one), with no translation depending on ``q`` but a helical joint's slide
+    along its axis. The origins become ``Trans(-r_{i-1}) origin_i Trans(r_i)`` and the
     inertias are taken about the new origin (the torques, accelerations and energies are
     the same in any frame)."""
     out = []
@@ -101,7 +106,7 @@ def _frames(J):
     for i in range(J.shape[0]):
         R0 = np.array([[snap(J[i, C_R + 3 * r + c]) for c in range(3)] for r in range(3)])
         a = np.array([snap(J[i, C_AXIS + k]) for k in range(3)])
-        prismatic = J[i, C_KIND] == PRISMATIC
+        prismatic = bool(J[i, C_KIND] == PRISMATIC)
         r = np.zeros(3) if prismatic else np.array(J[i, C_POINT:C_POINT + 3], dtype=float)
         pj = np.array(J[i, C_P:C_P + 3], dtype=float)
         p0 = pj + R0 @ r - r_prev
@@ -120,7 +125,9 @@ def _frames(J):
         Ir[np.abs(Ir) <= scale] = 0.0
         hr[np.abs(hr) <= 1e-14 * (np.abs(h).max() + m * np.abs(r).max())] = 0.0
         inertia = (float(m), *(float(x) for x in hr), *(float(x) for x in Ir))
-        out.append((R0.tolist(), p0.tolist(), a.tolist(), prismatic, inertia))
+        kind = float(J[i, C_PITCH]) if J[i, C_KIND] == HELICAL else prismatic
+        out.append((R0.tolist(), p0.tolist(), a.tolist(), kind, inertia,
+                    float(J[i, C_GEAR])))
         r_prev = r
     return out
 
@@ -129,10 +136,12 @@ def _stages(tape: Tape, F, i, trig: str = "compute"):
     """Joint ``i``'s transform ``origin_i @ exp([S_i] q_i)`` as two stages, and ``S_i``
     (``F``: :func:`_frames`). ``trig``: compute ``cos q_i, sin q_i``; or compute them and
     ``share`` them in row 0 and 1 of the argument ``cs``; or ``reuse`` them from there."""
-    R0, p0, a, prismatic, _ = F[i]
+    R0, p0, a, kind, _, gear = F[i]
     q = tape.input(f"q[{i}]")
+    if gear != 1.0:  # the joint moves gear * q: its transform is of that, its screw scaled
+        q = mul(gear, q)
     about = None  # (k, cos, sin) of a rotation about coordinate axis k
-    if prismatic:
+    if kind is True:  # prismatic
         E = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         t = [mul(ak, q) for ak in a]
         S = a + [0.0, 0.0, 0.0]
@@ -162,7 +171,11 @@ def _stages(tape: Tape, F, i, trig: str = "compute"):
             E = [[add(E[rr][cc], sa[rr][cc]) for cc in range(3)] for rr in range(3)]
         t = [0.0, 0.0, 0.0]
         S = [0.0, 0.0, 0.0] + a
-    return [(R0, p0, None), (E, t, about)], [float(x) for x in S]
+        if kind is not False:  # helical: the slide h q along the axis (E leaves it fixed)
+            hq = mul(kind, q)
+            t = [mul(ak, hq) for ak in a]
+            S = [kind * ak for ak in a] + a
+    return [(R0, p0, None), (E, t, about)], [gear * float(x) for x in S]
 
 
 def _motion_in(stages, m):

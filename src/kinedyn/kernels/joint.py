@@ -2,18 +2,22 @@
 
 Link frame ``i`` sits at ``X_{i-1} @ origin_i @ exp([S_i] q_i)`` (see :mod:`kinedyn.compiled`
 for the packed columns). ``S_i`` is the joint's screw in link ``i``'s axes: a unit axis ``a``
-through the point ``r`` for a revolute joint, ``(r x a, a)``; ``(a, 0)`` for a prismatic one.
+through the point ``r`` for a revolute joint, ``(r x a, a)``; ``(a, 0)`` for a prismatic one;
+``(r x a + h a, a)`` for a helical one of pitch ``h`` (rotation ``q`` about the axis and
+translation ``h q`` along it). A helical joint is a revolute one plus the translation, so
+the rotation code is shared and the pitch adds a term where it enters. A joint with a gear
+ratio ``k`` (a Modern Robotics screw of norm ``k``) moves by ``k q``: its screw is ``k S``.
 """
 from __future__ import annotations
 
 from math import cos, sin
 
-from kinedyn.compiled import (C_AXIS, C_INERTIA, C_KIND, C_P, C_POINT, C_R, PRISMATIC,
-                              REVOLUTE)
+from kinedyn.compiled import (C_AXIS, C_GEAR, C_INERTIA, C_KIND, C_P, C_PITCH, C_POINT, C_R,
+                              HELICAL, PRISMATIC, REVOLUTE)
 from kinedyn.kernels._jit import kernel
 from kinedyn.kernels.algebra import IDENTITY, cross
 
-__all__ = ["REVOLUTE", "PRISMATIC", "is_revolute", "link_pose", "joint_local",
+__all__ = ["REVOLUTE", "PRISMATIC", "HELICAL", "is_revolute", "pitch", "link_pose", "joint_local",
            "screw_local", "screw_world", "axes_world", "inertia_world", "base_frame"]
 
 
@@ -23,12 +27,22 @@ def is_revolute(J, i):
 
 
 @kernel(internal=True)
+def pitch(J, i):
+    """The translation per radian [m/rad] along joint ``i``'s axis: 0 but for a helical
+    joint."""
+    if J[i, C_KIND] == HELICAL:
+        return J[i, C_PITCH]
+    return 0.0
+
+
+@kernel(internal=True)
 def link_pose(J, i, qi, X):
     """``X @ origin_i @ exp([S_i] q_i)``: link ``i``'s pose from its parent's ``X``.
 
     Associated as ``(X @ origin) @ exp`` so that the common case of a revolute joint about
     one of its frame's axes (URDF, DH) rotates two columns instead of a 3x3 product.
     """
+    qi = qi * J[i, C_GEAR]
     a00 = X[0] * J[i, C_R] + X[1] * J[i, C_R + 3] + X[2] * J[i, C_R + 6]
     a01 = X[0] * J[i, C_R + 1] + X[1] * J[i, C_R + 4] + X[2] * J[i, C_R + 7]
     a02 = X[0] * J[i, C_R + 2] + X[1] * J[i, C_R + 5] + X[2] * J[i, C_R + 8]
@@ -91,6 +105,10 @@ def link_pose(J, i, qi, X):
         t0 = rx - (e00 * rx + e01 * ry + e02 * rz)
         t1 = ry - (e10 * rx + e11 * ry + e12 * rz)
         t2 = rz - (e20 * rx + e21 * ry + e22 * rz)
+    if J[i, C_KIND] == HELICAL:
+        # the screw's translation h q along the axis, which the rotation leaves fixed
+        hq = J[i, C_PITCH] * qi
+        t0, t1, t2 = t0 + hq * ax, t1 + hq * ay, t2 + hq * az
     return (b00, b01, b02, b10, b11, b12, b20, b21, b22,
             p0 + a00 * t0 + a01 * t1 + a02 * t2,
             p1 + a10 * t0 + a11 * t1 + a12 * t2,
@@ -108,10 +126,13 @@ def joint_local(J, i, qi):
 def screw_local(J, i):
     """``S_i`` in link ``i``'s own coordinates (constant)."""
     ax, ay, az = J[i, C_AXIS], J[i, C_AXIS + 1], J[i, C_AXIS + 2]
-    if J[i, C_KIND] == REVOLUTE:
+    k = J[i, C_GEAR]
+    if J[i, C_KIND] != PRISMATIC:
         v0, v1, v2 = cross(J[i, C_POINT], J[i, C_POINT + 1], J[i, C_POINT + 2], ax, ay, az)
-        return (v0, v1, v2, ax, ay, az)
-    return (ax, ay, az, 0.0, 0.0, 0.0)
+        h = pitch(J, i)
+        return (k * (v0 + h * ax), k * (v1 + h * ay), k * (v2 + h * az), k * ax, k * ay,
+                k * az)
+    return (k * ax, k * ay, k * az, 0.0, 0.0, 0.0)
 
 
 @kernel(internal=True)
@@ -130,18 +151,21 @@ def axes_world(J, i, X):
 @kernel(internal=True)
 def screw_world(J, i, X):
     """``S_i`` in base coordinates, about the base origin; ``X`` is link ``i``'s pose."""
-    ax, ay, az = J[i, C_AXIS], J[i, C_AXIS + 1], J[i, C_AXIS + 2]
+    k = J[i, C_GEAR]
+    ax, ay, az = k * J[i, C_AXIS], k * J[i, C_AXIS + 1], k * J[i, C_AXIS + 2]
     z0 = X[0] * ax + X[1] * ay + X[2] * az
     z1 = X[3] * ax + X[4] * ay + X[5] * az
     z2 = X[6] * ax + X[7] * ay + X[8] * az
-    if J[i, C_KIND] == REVOLUTE:
+    if J[i, C_KIND] != PRISMATIC:
         rx, ry, rz = J[i, C_POINT], J[i, C_POINT + 1], J[i, C_POINT + 2]
         o0 = X[0] * rx + X[1] * ry + X[2] * rz + X[9]
         o1 = X[3] * rx + X[4] * ry + X[5] * rz + X[10]
         o2 = X[6] * rx + X[7] * ry + X[8] * rz + X[11]
-        # The base-origin point of a body turning about z through o moves at o x z.
+        # The base-origin point of a body turning about z through o moves at o x z (and
+        # along z at h for a screw of pitch h).
         v0, v1, v2 = cross(o0, o1, o2, z0, z1, z2)
-        return (v0, v1, v2, z0, z1, z2)
+        h = pitch(J, i)
+        return (v0 + h * z0, v1 + h * z1, v2 + h * z2, z0, z1, z2)
     return (z0, z1, z2, 0.0, 0.0, 0.0)
 
 

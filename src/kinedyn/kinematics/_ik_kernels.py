@@ -17,7 +17,7 @@ from math import pi, sqrt, isfinite
 
 import numpy as np
 
-from kinedyn.compiled import C_KIND, REVOLUTE
+from kinedyn.compiled import C_GEAR, C_KIND, REVOLUTE
 from kinedyn.kernels._jit import kernel
 from kinedyn.kernels.algebra import cholesky_solve, log_so3
 from kinedyn.kinematics._kernels import fk_jacobian
@@ -188,10 +188,12 @@ def wrap_pi(x):
 
 @kernel(fastmath=False, internal=True)
 def project(J, q, lo, hi, limits):
-    """Clamp ``q`` into the limits; wrap revolute joints without limits into [-pi, pi)."""
+    """Clamp ``q`` into the limits; wrap revolute joints without limits into [-pi, pi)
+    (``[-pi, pi) / gear`` for a geared joint: one turn). A helical joint is not periodic."""
     for i in range(q.shape[0]):
         if J[i, C_KIND] == REVOLUTE and lo[i] == -np.inf and hi[i] == np.inf:
-            q[i] = wrap_pi(q[i])
+            k = J[i, C_GEAR]
+            q[i] = wrap_pi(q[i] * k) / k if k != 1.0 else wrap_pi(q[i])
         elif limits:
             if q[i] < lo[i]:
                 q[i] = lo[i]
@@ -203,7 +205,7 @@ def project(J, q, lo, hi, limits):
 def random_config(J, lo, hi, q, rng):
     """A uniform sample within the limits (``[-pi, pi]`` or ``[-1, 1]`` m where infinite)."""
     for i in range(q.shape[0]):
-        span = pi if J[i, C_KIND] == REVOLUTE else 1.0
+        span = pi / J[i, C_GEAR] if J[i, C_KIND] == REVOLUTE else 1.0
         a = lo[i] if lo[i] > -np.inf else (hi[i] - 2.0 * span if hi[i] < np.inf else -span)
         b = hi[i] if hi[i] < np.inf else (lo[i] + 2.0 * span if lo[i] > -np.inf else span)
         q[i] = a + (b - a) * next_uniform(rng)

@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinedyn.compiled import C_KIND, G_TOOL_P, G_TOOL_R, REVOLUTE
+from kinedyn.compiled import C_GEAR, C_KIND, G_TOOL_P, G_TOOL_R, PRISMATIC
 from kinedyn.kernels import NONFINITE
 from kinedyn.kernels._jit import FM, kernel  # noqa: F401  (FM: for the analytic IK until ported)
 from kinedyn.kernels.algebra import IDENTITY, all_finite, compose, cross, row_pose, write_pose
-from kinedyn.kernels.joint import axes_world, link_pose
+from kinedyn.kernels.joint import axes_world, link_pose, pitch
 
 # flags of :func:`jacobian`
 LOCAL = 1
@@ -52,7 +52,8 @@ def fk_jacobian(J, G, q, Jw):
     """End-effector pose (12-tuple) and world Jacobian ``Jw`` (6, n), rows [v; w].
 
     The first pass leaves each joint's axis point in the linear rows; the second turns it
-    into ``z x (p_E - o)``.
+    into ``z x (p_E - o)`` (``+ h z`` for a helical joint of pitch ``h``), times the
+    joint's gear ratio.
     """
     n = J.shape[0]
     X = IDENTITY
@@ -64,10 +65,13 @@ def fk_jacobian(J, G, q, Jw):
     X = compose(X, row_pose(G, G_TOOL_R, G_TOOL_P))
     pe0, pe1, pe2 = X[9], X[10], X[11]
     for i in range(n):
-        z0, z1, z2 = Jw[3, i], Jw[4, i], Jw[5, i]
-        if J[i, C_KIND] == REVOLUTE:
-            Jw[0, i], Jw[1, i], Jw[2, i] = cross(z0, z1, z2, pe0 - Jw[0, i], pe1 - Jw[1, i],
-                                                 pe2 - Jw[2, i])
+        k = J[i, C_GEAR]
+        z0, z1, z2 = k * Jw[3, i], k * Jw[4, i], k * Jw[5, i]
+        if J[i, C_KIND] != PRISMATIC:
+            c0, c1, c2 = cross(z0, z1, z2, pe0 - Jw[0, i], pe1 - Jw[1, i], pe2 - Jw[2, i])
+            h = pitch(J, i)
+            Jw[0, i], Jw[1, i], Jw[2, i] = c0 + h * z0, c1 + h * z1, c2 + h * z2
+            Jw[3, i], Jw[4, i], Jw[5, i] = z0, z1, z2
         else:
             Jw[0, i], Jw[1, i], Jw[2, i] = z0, z1, z2
             Jw[3, i], Jw[4, i], Jw[5, i] = 0.0, 0.0, 0.0
@@ -113,13 +117,15 @@ def jacobian_dot_qd(J, G, q, qd, flags, out):
         vo0, vo1, vo2 = v0 + c0, v1 + c1, v2 + c2
         s[i, 0], s[i, 1], s[i, 2], s[i, 3], s[i, 4], s[i, 5] = z0, z1, z2, o0, o1, o2
         s[i, 6], s[i, 7], s[i, 8], s[i, 9], s[i, 10], s[i, 11] = w0, w1, w2, vo0, vo1, vo2
-        if J[i, C_KIND] == REVOLUTE:
-            w0, w1, w2 = w0 + z0 * qd[i], w1 + z1 * qd[i], w2 + z2 * qd[i]
+        qk = qd[i] * J[i, C_GEAR]  # the joint's own rate (turn or slide) [rad/s or m/s]
+        if J[i, C_KIND] != PRISMATIC:
+            w0, w1, w2 = w0 + z0 * qk, w1 + z1 * qk, w2 + z2 * qk
             c0, c1, c2 = cross(w0, w1, w2, X[9] - o0, X[10] - o1, X[11] - o2)
-            v0, v1, v2 = vo0 + c0, vo1 + c1, vo2 + c2
+            hqd = pitch(J, i) * qk  # a screw's slide along its axis
+            v0, v1, v2 = vo0 + c0 + hqd * z0, vo1 + c1 + hqd * z1, vo2 + c2 + hqd * z2
         else:
             c0, c1, c2 = cross(w0, w1, w2, X[9] - p0, X[10] - p1, X[11] - p2)
-            v0, v1, v2 = v0 + c0 + z0 * qd[i], v1 + c1 + z1 * qd[i], v2 + c2 + z2 * qd[i]
+            v0, v1, v2 = v0 + c0 + z0 * qk, v1 + c1 + z1 * qk, v2 + c2 + z2 * qk
         p0, p1, p2 = X[9], X[10], X[11]
     X = compose(X, row_pose(G, G_TOOL_R, G_TOOL_P))
     pe0, pe1, pe2 = X[9], X[10], X[11]
@@ -130,17 +136,20 @@ def jacobian_dot_qd(J, G, q, qd, flags, out):
     for i in range(n):
         z0, z1, z2 = s[i, 0], s[i, 1], s[i, 2]
         zd0, zd1, zd2 = cross(s[i, 6], s[i, 7], s[i, 8], z0, z1, z2)  # rate of the axis
-        if J[i, C_KIND] == REVOLUTE:
+        qk = qd[i] * J[i, C_GEAR]
+        if J[i, C_KIND] != PRISMATIC:
+            # d/dt of z x (p_E - o) + h z; o may slide along z (a screw), which z x drops
             a0, a1, a2 = cross(zd0, zd1, zd2, pe0 - s[i, 3], pe1 - s[i, 4], pe2 - s[i, 5])
             b0, b1, b2 = cross(z0, z1, z2, ve0 - s[i, 9], ve1 - s[i, 10], ve2 - s[i, 11])
-            out[0] += (a0 + b0) * qd[i]
-            out[1] += (a1 + b1) * qd[i]
-            out[2] += (a2 + b2) * qd[i]
-            out[3] += zd0 * qd[i]
-            out[4] += zd1 * qd[i]
-            out[5] += zd2 * qd[i]
+            h = pitch(J, i)
+            out[0] += (a0 + b0 + h * zd0) * qk
+            out[1] += (a1 + b1 + h * zd1) * qk
+            out[2] += (a2 + b2 + h * zd2) * qk
+            out[3] += zd0 * qk
+            out[4] += zd1 * qk
+            out[5] += zd2 * qk
         else:
-            out[0] += zd0 * qd[i]
-            out[1] += zd1 * qd[i]
-            out[2] += zd2 * qd[i]
+            out[0] += zd0 * qk
+            out[1] += zd1 * qk
+            out[2] += zd2 * qk
     return 0

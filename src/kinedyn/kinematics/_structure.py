@@ -19,7 +19,9 @@ def is_planar_xy(robot) -> bool:
         for j in robot.joints:
             X = X @ j.origin
             a = X[:3, :3] @ np.asarray(j.axis, dtype=float)
-            if j.kind == "revolute":
+            if j.kind == "helical":  # its turn and slide cannot both stay in a plane
+                planar = False
+            elif j.kind == "revolute":
                 planar &= bool(np.linalg.norm(np.cross(a, [0.0, 0.0, 1.0])) < PLANAR_TOL)
             else:
                 planar &= bool(abs(a[2]) < PLANAR_TOL)
@@ -89,7 +91,10 @@ def closed_form(robot) -> dict:
     n = robot.n
     kind, why = None, None
     if not robot.all_revolute:
-        why = "it has prismatic joints (only all-revolute arms are covered)"
+        why = (f"it has {' and '.join(sorted(set(robot.kinds) - {'revolute'}))} joints "
+               "(only all-revolute arms are covered)")
+    elif any(j.gear != 1.0 for j in robot.joints):
+        why = "it has geared joints (the solvers' angles are the joints' own, not q)"
     else:
         d, p, X = _lines(robot)
         size = float(np.max(np.abs(X[:, :3, 3]))) + float(np.linalg.norm(fk(robot,

@@ -19,7 +19,7 @@ from kinedyn.errors import ModelError
 __all__ = ["JOINT_KINDS", "MAX_LENGTH", "INERTIA_ATOL", "DHRow", "check_inertia",
            "check_rigid", "is_symbolic", "to_exact", "to_real"]
 
-JOINT_KINDS = ("revolute", "prismatic")
+JOINT_KINDS = ("revolute", "prismatic", "helical")
 
 #: Largest length [m] a model may hold (joint origins and axis points, tool offset, centres of
 #: mass). Beyond it the dynamics' products (``m c^2``, ``I qd^2``, the pose chains) leave

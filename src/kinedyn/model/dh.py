@@ -24,6 +24,7 @@ __all__ = ["DHRow", "dh_chain", "dh_transform"]
 
 
 _ROW_FIELDS = {f.name for f in fields(DHRow)}
+_DH_KINDS = tuple(k for k in JOINT_KINDS if k != "helical")
 
 
 def _as_row(row: Any, i: int) -> DHRow:
@@ -99,9 +100,11 @@ def dh_chain(rows: Iterable[Any], convention: str = "standard"
     symbolic = any(_row_symbolic(r) for r in parsed)
     joints, links = [], []
     for i, row in enumerate(parsed):
-        if row.kind not in JOINT_KINDS:
+        if row.kind not in _DH_KINDS:
+            # (a DH row has no pitch: a helical joint is built by Robot.from_screws)
             raise ModelError(f"DH row {i}: unknown joint kind {row.kind!r} (expected one of "
-                             f"{', '.join(JOINT_KINDS)})", f"row {i}", row.kind)
+                             f"{', '.join(_DH_KINDS)}; a helical joint: Robot.from_screws)",
+                             f"row {i}", row.kind)
         geo = {}
         for key in ("a", "alpha", "d", "theta"):
             value = getattr(row, key)

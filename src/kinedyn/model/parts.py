@@ -34,7 +34,9 @@ class Joint:
 
     Attributes:
         name: unique joint name.
-        kind: ``"revolute"`` (q in rad) or ``"prismatic"`` (q in m).
+        kind: ``"revolute"`` (q in rad), ``"prismatic"`` (q in m) or ``"helical"`` (a screw:
+            q [rad] turns about ``axis`` through ``point`` and translates ``pitch * q`` [m]
+            along it).
         origin: ``(4, 4)`` pose of the child link frame in the parent link frame at q = 0.
         axis: ``(3,)`` unit axis in the child link frame.
         point: ``(3,)`` [m] a point of a revolute axis, in the child link frame.
@@ -52,6 +54,12 @@ class Joint:
             ``Fc_minus`` for ``qd < 0``, as in the Robotics Toolbox's ``Tc``), or None for the
             symmetric ``(friction, -friction)``. Carried by the model for the dynamics to
             use; see :attr:`coulomb_pair`.
+        pitch: [m/rad] translation along the axis per radian of a helical joint (its screw
+            is ``(point x axis + pitch * axis, axis)``, rows [v; w]); 0 for the other kinds.
+        gear: [-] the joint's motion per unit of ``q``, ``> 0`` (1 by default): the joint turns
+            ``gear * q`` rad (or slides ``gear * q`` m), as a screw axis of norm ``gear``
+            does in Modern Robotics' ``exp([S] q)``. Limits, rates and efforts stay in units
+            of ``q``.
     """
 
     name: str
@@ -68,6 +76,8 @@ class Joint:
     friction: float = 0.0
     dh: tuple | None = None
     coulomb: tuple[float, float] | None = None
+    pitch: float = 0.0
+    gear: float = 1.0
 
     __reduce__ = _reduce_by_fields
 
@@ -119,6 +129,27 @@ class Joint:
                                  f"Fc_plus >= 0 >= Fc_minus, given {self.coulomb!r}",
                                  self.name, self.coulomb)
             set_("coulomb", (plus, minus))
+        try:
+            pitch = to_real(self.pitch)
+        except (TypeError, ValueError):
+            raise ModelError(f"{name}: pitch is not a number: {self.pitch!r}", self.name,
+                             self.pitch) from None
+        if not np.isfinite(pitch):
+            raise ModelError(f"{name}: pitch must be finite [m/rad], given {pitch}", self.name,
+                             pitch)
+        if pitch != 0.0 and self.kind != "helical":
+            raise ModelError(f"{name}: a {self.kind} joint has no pitch (given {pitch} m/rad; "
+                             "use kind='helical' for a screw joint)", self.name, pitch)
+        set_("pitch", pitch)
+        try:
+            gear = to_real(self.gear)
+        except (TypeError, ValueError):
+            raise ModelError(f"{name}: gear is not a number: {self.gear!r}", self.name,
+                             self.gear) from None
+        if not (np.isfinite(gear) and gear > 0.0):
+            raise ModelError(f"{name}: gear must be finite and > 0, given {gear} (reverse "
+                             "the axis for a negative ratio)", self.name, gear)
+        set_("gear", gear)
 
     @property
     def coulomb_pair(self) -> tuple[float, float]:

@@ -148,15 +148,16 @@ class _Domain:
 def _domain(robot) -> _Domain:
     lo, hi = np.empty(robot.n), np.empty(robot.n)
     for i, j in enumerate(robot.joints):
-        if j.is_revolute:
-            lo[i], hi[i] = -np.pi, np.pi
+        if j.is_revolute:  # one turn (of gear * q for a geared joint)
+            lo[i], hi[i] = -np.pi / j.gear, np.pi / j.gear
         elif not (np.isfinite(j.lower) and np.isfinite(j.upper)):
             raise ModelError(f"joint {j.name!r} is prismatic with no finite limits "
                              f"[{j.lower}, {j.upper}]: the constants are suprema over the "
                              "limit box, which needs finite limits", j.name, (j.lower, j.upper))
         else:
             lo[i], hi[i] = j.lower, j.upper
-    return _Domain(lo, hi, robot.all_revolute)
+    # (the rigorous bounds need the torus of period 2 pi in q: no gear ratios)
+    return _Domain(lo, hi, robot.all_revolute and all(j.gear == 1.0 for j in robot.joints))
 
 
 def _check(robot, samples, seed, method, client, boxes, rtol):
@@ -173,7 +174,9 @@ def _check(robot, samples, seed, method, client, boxes, rtol):
         raise ArgumentError("seed", seed, "must be None or an integer >= 0")
     if method not in ("auto", "bound", "sampled"):
         raise ArgumentError("method", method, "must be 'auto', 'bound' or 'sampled'")
-    if method == "bound" and not robot.all_revolute:
+    # (the bounds fit trigonometric polynomials of period 2 pi in q: no gear)
+    if method == "bound" and not (robot.all_revolute
+                                  and all(j.gear == 1.0 for j in robot.joints)):
         raise ArgumentError("method", method, f"rigorous bounds need revolute joints only; "
                             f"{robot.name!r} has {robot.kind_string} (use 'auto' or 'sampled')")
     if client is not None and not (hasattr(client, "map") and hasattr(client, "gather")):

@@ -151,7 +151,9 @@ class Kinematics:
     ``c_i = cos q_i`` (revolute joints) and ``q_i`` (prismatic joints).
 
     Attributes:
-        n: number of joints. revolute: per joint, True for revolute.
+        n: number of joints. revolute: per joint, True for revolute or helical (a joint
+            that turns: ``s_i, c_i`` stand for its angle). helical: per joint, True for a
+            helical joint, whose frames hold ``q_i`` too (``pitch * q_i`` along the axis).
         q: the joint symbols (symengine). s, c: per revolute joint the symbols standing
             for ``sin q_i``, ``cos q_i`` (None for a prismatic joint).
         R, p: per link, rotation ``(3, 3)`` and origin ``(3,)`` of the link frame in the
@@ -171,11 +173,15 @@ class Kinematics:
     R_local: list = field(default_factory=list)
     axis: list = field(default_factory=list)
     square_subs: dict = field(default_factory=dict)
+    helical: list = field(default_factory=list)
 
     def D(self, e: se.Basic, j: int) -> se.Basic:
         """The partial derivative ``d e / d q_j`` of a normal-form expression."""
         if self.revolute[j]:
-            return self.c[j] * e.diff(self.s[j]) - self.s[j] * e.diff(self.c[j])
+            d = self.c[j] * e.diff(self.s[j]) - self.s[j] * e.diff(self.c[j])
+            if self.helical and self.helical[j]:  # a screw: q_j itself in its slide
+                d = d + e.diff(self.q[j])
+            return d
         return e.diff(self.q[j])
 
     def reduce(self, e: se.Basic) -> se.Basic:
@@ -270,6 +276,9 @@ def _eye() -> list:
 def _local_transform(joint, qi, si, ci, tol: float):
     """Rotation and translation of the link frame in its parent, as functions of q_i."""
     kind = joint.kind
+    if joint.dh is not None and kind == "helical":
+        raise ModelError(f"joint {joint.name!r}: a helical joint has no DH form", joint.name,
+                         kind)
     if joint.dh is not None:
         a, alpha, d, theta, convention = joint.dh
         a, d = _to_se(a), _to_se(d)
@@ -296,7 +305,7 @@ def _local_transform(joint, qi, si, ci, tol: float):
     RO = _rotation_se(joint.origin[:3, :3], tol)
     pO = [_to_se(joint.origin[r, 3]) for r in range(3)]
     u = _axis_se(joint.axis, tol)
-    if kind == "revolute":
+    if kind in ("revolute", "helical"):
         # Rodrigues about the unit axis u through the point r: R = I + s [u] + (1 - c) [u]^2,
         # p = (I - R) r.
         K = [[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]]
@@ -306,6 +315,9 @@ def _local_transform(joint, qi, si, ci, tol: float):
         pt = [_to_se(x) for x in joint.point]
         Rp = _matvec(Rj, pt)
         pj = [expand(pt[r] - Rp[r]) for r in range(3)]
+        if kind == "helical":  # and the slide pitch * q along the axis
+            h = _to_se(joint.pitch)
+            pj = [expand(pj[r] + h * u[r] * qi) for r in range(3)]
     else:
         Rj = _eye()
         pj = [u[r] * qi for r in range(3)]
@@ -332,10 +344,16 @@ def kinematics(robot, qsyms, tol: float = SNAP_TOL) -> Kinematics:
     """The link frames of ``robot`` in normal form; ``tol`` the snapping tolerance [rad]
     (0 for none beyond the exact floats, see :data:`SNAP_TOL`)."""
     n = robot.n
-    revolute = [j.kind == "revolute" for j in robot.joints]
+    for j in robot.joints:
+        if j.gear != 1.0:
+            raise ModelError(f"joint {j.name!r} has a gear ratio {j.gear:g}, which the "
+                             "symbolic engine does not model (its s_i, c_i are of q_i)",
+                             j.name, j.gear)
+    revolute = [j.kind in ("revolute", "helical") for j in robot.joints]
     s = [se.Symbol(f"_s{i + 1}") if revolute[i] else None for i in range(n)]
     c = [se.Symbol(f"_c{i + 1}") if revolute[i] else None for i in range(n)]
-    kin = Kinematics(n, revolute, [se.sympify(x) for x in qsyms], s, c)
+    kin = Kinematics(n, revolute, [se.sympify(x) for x in qsyms], s, c,
+                     helical=[j.kind == "helical" for j in robot.joints])
     # Degree 2 per pair is all the derivation produces (see the module docstring); the
     # higher powers are there in case a future step multiplies more.
     for i in range(n):
@@ -381,7 +399,7 @@ def build(robot, qsyms, qdsyms, tol: float = SNAP_TOL) -> Chain:
     kin = kinematics(robot, qsyms, tol)
     n = kin.n
     chain = Chain(n, kin.revolute, kin.q, kin.s, kin.c, kin.R, kin.p, kin.R_local, kin.axis,
-                  kin.square_subs, qd=[se.sympify(x) for x in qdsyms])
+                  kin.square_subs, kin.helical, qd=[se.sympify(x) for x in qdsyms])
     red = chain.reduce
     zero = se.Integer(0)
     Wprev: list = []

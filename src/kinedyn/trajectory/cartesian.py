@@ -84,7 +84,8 @@ class CartesianTrajectory(Trajectory):
                                 f"number [m, rad], given {path_tol!r}")
         path_tol = float(path_tol)
         targets = path(times)
-        revolute = np.array([j.kind == "revolute" for j in robot.joints])
+        # (a turn of 2 pi in q: revolute joints without a gear ratio)
+        revolute = np.array([j.kind == "revolute" and j.gear == 1.0 for j in robot.joints])
         lo, hi = robot.lower, robot.upper
         q = np.empty((len(times), robot.n))
         err = np.empty(len(times))
