@@ -164,8 +164,9 @@ class Robot:
 
     @property
     def kind_string(self) -> str:
-        """The joint kinds as letters, base to tip: ``"RRPR"`` for a SCARA."""
-        return "".join("R" if j.kind == "revolute" else "P" for j in self.joints)
+        """The joint kinds as letters, base to tip: ``"RRPR"`` for a SCARA, ``H`` for a
+        helical joint."""
+        return "".join({"revolute": "R", "helical": "H"}.get(j.kind, "P") for j in self.joints)
 
     @property
     def is_symbolic(self) -> bool:
@@ -382,6 +383,16 @@ class Robot:
     def from_dh(cls, rows: Sequence[Any], convention: str = "standard", **kwargs: Any) -> "Robot":
         """A robot from Denavit-Hartenberg rows; see :func:`robot_from_dh`."""
         return robot_from_dh(rows, convention=convention, **kwargs)
+
+    @classmethod
+    def from_screws(cls, S: ArrayLike, M: ArrayLike, G: ArrayLike | None = None, *,
+                    link_frames: ArrayLike | None = None, frame: str = "space",
+                    **kwargs: Any) -> "Robot":
+        """A robot from a product of exponentials (Modern Robotics); see
+        :func:`kinedyn.model.screws.robot_from_screws`."""
+        from kinedyn.model.screws import robot_from_screws
+
+        return robot_from_screws(S, M, G, link_frames=link_frames, frame=frame, **kwargs)
 
     @classmethod
     def from_urdf(cls, path_or_xml: Any, base: str | None = None, tip: str | None = None,
