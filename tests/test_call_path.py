@@ -232,6 +232,7 @@ print(("not cached" if sys.argv[1] == "none" else "cached in") in str(mine[0].me
 """
 
 
+@pytest.mark.slow  # a cold process: compiles every kernel it calls
 @pytest.mark.parametrize("fallback", ["temporary directory", "none"])
 def test_import_without_a_writable_cache(fallback, monkeypatch):
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
@@ -337,6 +338,7 @@ print(len(calls + calls2 + calls3))
 """
 
 
+@pytest.mark.slow  # a cold process: compiles every kernel it calls
 def test_batched_first_compiles_every_kernel(tmp_path):
     """The batched twins count no references, yet the kernels they call allocate scratch:
     compiled first from a twin (an empty cache, a batch before any single call), each

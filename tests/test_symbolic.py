@@ -200,6 +200,7 @@ def test_symbolic_planar3r_agrees_with_numeric_model():
 
 
 # -- every built-in robot against the numeric algorithms ---------------------------------------
+@pytest.mark.slow  # generated code compiled for every built-in robot
 @pytest.mark.parametrize("name", kd.models.names())
 def test_builtin_robots_match_numeric(derived, name):
     robot, dyn, num = derived(name)
