@@ -188,10 +188,11 @@ def _check(robot, samples, seed, method, client, boxes, rtol):
 
 
 def _bar(progress, total, desc):
-    if not progress:
-        return None
-    from tqdm.auto import tqdm
+    from kinedyn._progress import tqdm_class
 
+    tqdm = tqdm_class() if progress else None  # (the notebook bar where one is drawn)
+    if tqdm is None:
+        return None
     return tqdm(total=total, desc=desc, leave=False, unit="" if desc else None)
 
 
