@@ -1,15 +1,18 @@
 """LaTeX of a derivation: the lines of an ``align*`` environment (amsmath)."""
 from __future__ import annotations
 
+import sympy as sp
 from sympy.printing.latex import LatexPrinter
 
-__all__ = ["latex_lines"]
+__all__ = ["latex_lines", "CourseMatrix", "course_matrix", "symbol_names"]
 
 # Matrices up to this size print as bmatrix; bigger ones entry by entry.
 _MATRIX_MAX_N = 3
 
 
-def _printer(dyn):
+def symbol_names(dyn) -> dict:
+    """LaTeX of ``dyn``'s symbols in the course's notation: ``q_{1}``, ``\\dot{q}_{1}``,
+    ``\\ell_{1}``, ``\\ell_{c1}`` (sympy's own printer writes ``qd_{1}``, ``lc_{1}``)."""
     names = {}
     for i, (q, qd) in enumerate(zip(dyn.q, dyn.qd)):
         names[q] = f"q_{{{i + 1}}}"
@@ -23,9 +26,41 @@ def _printer(dyn):
             names[p] = f"\\ell_{{{tail}}}" if tail else "\\ell"
         elif head == "lc":
             names[p] = f"\\ell_{{c{tail}}}"
+    return names
+
+
+def _printer(dyn):
+    names = symbol_names(dyn)
     # One printer for all the entries: building one per call costs more than printing
     # the thousands of small subexpressions of a 7-joint arm.
     return LatexPrinter({"symbol_names": names}).doprint
+
+
+class CourseMatrix(sp.ImmutableDenseMatrix):
+    """An immutable sympy matrix that prints in LaTeX with the course's symbols, as
+    :meth:`SymbolicDynamics.latex` does: in sympy's ``latex()`` and so in Jupyter, where
+    ``dyn.M`` as the last expression of a cell shows ``\\ell_{c1}`` and ``\\dot{q}_{1}``
+    rather than sympy's ``lc_{1}`` and ``qd_{1}``. Otherwise a plain
+    ``sympy.ImmutableMatrix`` (equal to one with the same entries); matrices computed from it
+    print with sympy's names."""
+
+    def _latex(self, printer):  # sympy's printers call ``expr._latex(printer)`` first
+        names = self.__dict__.get("_kd_names")
+        if not names:
+            return printer._print_MatrixBase(self)
+        keep = {k: v for k, v in printer._settings.items() if k in LatexPrinter._default_settings}
+        mine = LatexPrinter({**keep, "symbol_names": {**(keep.get("symbol_names") or {}),
+                                                      **names}})
+        return mine._print_MatrixBase(self)
+
+
+def course_matrix(A, names: dict):
+    """``A`` as a :class:`CourseMatrix` printing its symbols as ``names`` (None stays)."""
+    if A is None:
+        return None
+    out = CourseMatrix(*A.shape, list(A))
+    out._kd_names = names
+    return out
 
 
 def _matrix(tex, A, name: str, sym: bool) -> list[str]:
