@@ -31,7 +31,7 @@ from kinedyn.models import load
 from kinedyn.symbolic import _engine
 from kinedyn.symbolic._convert import Converter
 from kinedyn.symbolic._cse import build_cse, normalize_which
-from kinedyn.symbolic._latex import latex_lines
+from kinedyn.symbolic._latex import course_matrix, latex_lines, symbol_names
 from kinedyn.symbolic._simplify import BOUNDED_OPS, READABLE_OPS, SMALL_CHAIN_OPS, textbook
 from kinedyn.symbolic.numeric import build_numeric
 
@@ -99,6 +99,11 @@ class SymbolicDynamics:
     _chain: Any = field(repr=False)
     _convert: Any = field(repr=False)
     _tidy: Any = field(repr=False)
+
+    def __post_init__(self):
+        # M, C and g print (sympy's latex(), Jupyter) in the symbols of latex(): \ell_{c1}
+        names = symbol_names(self)
+        self.M, self.C, self.g = (course_matrix(A, names) for A in (self.M, self.C, self.g))
 
     # -- derived views ---------------------------------------------------------------------
     @cached_property
