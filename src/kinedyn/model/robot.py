@@ -42,10 +42,11 @@ from kinedyn.model._build import (JOINT_KINDS, DHRow, check_inertia, combine_bod
                                   frozen_pose, is_symbolic, to_real)
 from kinedyn.model.dh import dh_chain
 from kinedyn.model.parts import Joint, Link, _rebuild, _reduce_by_fields  # noqa: F401
+from kinedyn.model.screws import screws_chain
 from kinedyn.model.urdf import urdf_chain
 
 __all__ = ["Joint", "Link", "Robot", "JOINT_KINDS", "check_inertia", "robot_from_dh",
-           "robot_from_urdf"]
+           "robot_from_urdf", "robot_from_screws"]
 
 # kept under their old names: other packages of kinedyn import them from here
 _is_symbolic = is_symbolic
@@ -389,9 +390,7 @@ class Robot:
                     link_frames: ArrayLike | None = None, frame: str = "space",
                     **kwargs: Any) -> "Robot":
         """A robot from a product of exponentials (Modern Robotics); see
-        :func:`kinedyn.model.screws.robot_from_screws`."""
-        from kinedyn.model.screws import robot_from_screws
-
+        :func:`robot_from_screws`."""
         return robot_from_screws(S, M, G, link_frames=link_frames, frame=frame, **kwargs)
 
     @classmethod
@@ -508,6 +507,61 @@ def robot_from_urdf(path_or_xml: str | bytes | os.PathLike, base: str | None = N
 
 # One docstring for both spellings, so help(Robot.from_urdf) is the full text.
 Robot.from_urdf.__func__.__doc__ = robot_from_urdf.__doc__
+
+
+def robot_from_screws(S: ArrayLike, M: ArrayLike, G: ArrayLike | None = None, *,
+                      link_frames: ArrayLike | None = None, frame: str = "space",
+                      name: str = "screws", gravity: ArrayLike = (0.0, 0.0, -9.81),
+                      joint_names: Sequence[str] | None = None,
+                      link_names: Sequence[str] | None = None,
+                      lower: ArrayLike | None = None, upper: ArrayLike | None = None,
+                      gear: ArrayLike | None = None,
+                      source: str = "product of exponentials (screw axes, home pose)",
+                      **kwargs: Any) -> Robot:
+    """A robot from its screw axes and home pose (Modern Robotics' ``Slist``/``Blist``, ``M``,
+    ``Mlist``, ``Glist``).
+
+    ``kd.fk`` of the robot is FKinSpace (FKinBody), and ``kd.jacobian`` is the space Jacobian
+    moved to the tool point with rows ``[v; w]`` (``frame="local"``: the body Jacobian, rows
+    ``[v; w]``); the dynamics are InverseDynamics' with ``gravity`` as ``g``.
+
+    Args:
+        S: ``(6, n)`` screw axes as columns, ``[w; v]`` (angular part first), in the space
+            frame at home (``frame="space"``) or in the tool frame (``frame="body"``). A
+            column with a unit ``w`` is revolute, or helical of pitch ``w . v`` [m/rad]; one
+            with ``w = 0`` and a unit ``v`` is prismatic.
+        M: ``(4, 4)`` home pose of the tool in the space frame.
+        G: ``(n, 6, 6)`` spatial inertias of the links in their ``link_frames`` (Modern
+            Robotics' ``Glist``, rows ``[w; v]``), or None for massless links.
+        link_frames: ``(n, 4, 4)`` home poses of the links' frames in the space frame
+            (``Mlist`` composed: ``M_01``, ``M_01 @ M_12``, ...; ``Mlist``'s last entry
+            belongs to ``M``). Needed with ``G``; by default every link frame is the space
+            frame at home.
+        frame: ``"space"`` or ``"body"``, the frame the columns of ``S`` are given in.
+        name, gravity, source, and further keyword arguments: those of :class:`Robot`.
+        joint_names, link_names: ``n`` names each (default ``joint1``..., ``link1``...).
+        lower, upper: ``(n,)`` joint limits [rad or m] (default unlimited).
+        gear: ``(n,)`` gear ratios ``> 0`` (default 1): column ``i`` of ``S`` is ``gear[i]``
+            times a unit screw, and the joint moves ``gear[i] * q_i`` (``Joint.gear``).
+
+    Raises:
+        ShapeError: ``S``, ``M``, ``G``, ``link_frames``, names or limits of the wrong shape.
+        ModelError: a column of ``S`` that is no unit screw (named by joint and column),
+            a pose that is not rigid, a ``G_i`` that is not a rigid body's spatial inertia.
+        ArgumentError: an unknown ``frame``, or ``G`` without ``link_frames``.
+
+    >>> import numpy as np
+    >>> S = np.array([[0, 0, 1, 4, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, -1, -6, 0, -0.1]]).T
+    >>> M = np.array([[-1, 0, 0, 0], [0, 1, 0, 6], [0, 0, -1, 2], [0, 0, 0, 1]])
+    >>> r = robot_from_screws(S, M)
+    >>> r.kind_string, r.joints[2].pitch
+    ('RPH', 0.1)
+    """
+    chain = screws_chain(S, M, G, link_frames=link_frames, frame=frame,
+                         joint_names=joint_names, link_names=link_names, lower=lower,
+                         upper=upper, gear=gear)
+    kwargs.setdefault("base_name", "space")
+    return Robot(name, **chain, gravity=gravity, source=source, **kwargs)
 
 
 def _exact(v: Any) -> bool:

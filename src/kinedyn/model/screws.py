@@ -33,9 +33,9 @@ from numpy.typing import ArrayLike
 
 from kinedyn.errors import ArgumentError, ModelError, ShapeError
 from kinedyn.model._build import check_rigid
-from kinedyn.model.robot import Joint, Link, Robot
+from kinedyn.model.parts import Joint, Link
 
-__all__ = ["robot_from_screws", "adjoint"]
+__all__ = ["screws_chain", "adjoint"]
 
 #: How far from 1 the norm of a revolute or helical axis (or of a prismatic direction) may be.
 UNIT_TOL = 1e-9
@@ -105,54 +105,14 @@ def _link_inertia(Gi: np.ndarray, name: str, k: int) -> tuple[float, np.ndarray,
     return m, c, I_c
 
 
-def robot_from_screws(S: ArrayLike, M: ArrayLike, G: ArrayLike | None = None, *,
-                      link_frames: ArrayLike | None = None, frame: str = "space",
-                      name: str = "screws", gravity: ArrayLike = (0.0, 0.0, -9.81),
-                      joint_names: Sequence[str] | None = None,
-                      link_names: Sequence[str] | None = None,
-                      lower: ArrayLike | None = None, upper: ArrayLike | None = None,
-                      gear: ArrayLike | None = None,
-                      source: str = "product of exponentials (screw axes, home pose)",
-                      **kwargs: Any) -> Robot:
-    """A robot from its screw axes and home pose (Modern Robotics' ``Slist``/``Blist``, ``M``,
-    ``Mlist``, ``Glist``).
-
-    ``kd.fk`` of the robot is FKinSpace (FKinBody), and ``kd.jacobian`` is the space Jacobian
-    moved to the tool point with rows ``[v; w]`` (``frame="local"``: the body Jacobian, rows
-    ``[v; w]``); the dynamics are InverseDynamics' with ``gravity`` as ``g``.
-
-    Args:
-        S: ``(6, n)`` screw axes as columns, ``[w; v]`` (angular part first), in the space
-            frame at home (``frame="space"``) or in the tool frame (``frame="body"``). A
-            column with a unit ``w`` is revolute, or helical of pitch ``w . v`` [m/rad]; one
-            with ``w = 0`` and a unit ``v`` is prismatic.
-        M: ``(4, 4)`` home pose of the tool in the space frame.
-        G: ``(n, 6, 6)`` spatial inertias of the links in their ``link_frames`` (Modern
-            Robotics' ``Glist``, rows ``[w; v]``), or None for massless links.
-        link_frames: ``(n, 4, 4)`` home poses of the links' frames in the space frame
-            (``Mlist`` composed: ``M_01``, ``M_01 @ M_12``, ...; ``Mlist``'s last entry
-            belongs to ``M``). Needed with ``G``; by default every link frame is the space
-            frame at home.
-        frame: ``"space"`` or ``"body"``, the frame the columns of ``S`` are given in.
-        name, gravity, source, and further keyword arguments: those of :class:`Robot`.
-        joint_names, link_names: ``n`` names each (default ``joint1``..., ``link1``...).
-        lower, upper: ``(n,)`` joint limits [rad or m] (default unlimited).
-        gear: ``(n,)`` gear ratios ``> 0`` (default 1): column ``i`` of ``S`` is ``gear[i]``
-            times a unit screw, and the joint moves ``gear[i] * q_i`` (``Joint.gear``).
-
-    Raises:
-        ShapeError: ``S``, ``M``, ``G``, ``link_frames``, names or limits of the wrong shape.
-        ModelError: a column of ``S`` that is no unit screw (named by joint and column),
-            a pose that is not rigid, a ``G_i`` that is not a rigid body's spatial inertia.
-        ArgumentError: an unknown ``frame``, or ``G`` without ``link_frames``.
-
-    >>> import numpy as np
-    >>> S = np.array([[0, 0, 1, 4, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, -1, -6, 0, -0.1]]).T
-    >>> M = np.array([[-1, 0, 0, 0], [0, 1, 0, 6], [0, 0, -1, 2], [0, 0, 0, 1]])
-    >>> r = robot_from_screws(S, M)
-    >>> r.kind_string, r.joints[2].pitch
-    ('RPH', 0.1)
-    """
+def screws_chain(S: ArrayLike, M: ArrayLike, G: ArrayLike | None = None, *,
+                 link_frames: ArrayLike | None = None, frame: str = "space",
+                 joint_names: Sequence[str] | None = None,
+                 link_names: Sequence[str] | None = None,
+                 lower: ArrayLike | None = None, upper: ArrayLike | None = None,
+                 gear: ArrayLike | None = None) -> dict[str, Any]:
+    """The ``joints``, ``links`` and ``tool`` of the :class:`~kinedyn.Robot` of screw axes
+    ``S`` and home pose ``M``: see :func:`kinedyn.model.robot_from_screws`, which makes it."""
     if frame not in ("space", "body"):
         raise ArgumentError("frame", frame, f"expected 'space' or 'body', given {frame!r}")
     try:
@@ -251,10 +211,7 @@ def robot_from_screws(S: ArrayLike, M: ArrayLike, G: ArrayLike | None = None, *,
         else:
             links.append(Link(lnames[i], *inertias[i]))
         prev = X
-    tool = _inv(prev) @ M
-    kwargs.setdefault("base_name", "space")
-    return Robot(name, tuple(joints), tuple(links), gravity=gravity, tool=tool,
-                 source=source, **kwargs)
+    return dict(joints=tuple(joints), links=tuple(links), tool=_inv(prev) @ M)
 
 
 def _names(given, what: str, stem: str, n: int) -> list[str]:
