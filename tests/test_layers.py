@@ -252,7 +252,8 @@ def test_nothing_below_the_command_line_prints():
 
 
 @pytest.mark.parametrize("module", ["kinedyn.model", "kinedyn.model.parts", "kinedyn.model.dh",
-                                    "kinedyn.model.urdf", "kinedyn.model.robot",
+                                    "kinedyn.model.urdf", "kinedyn.model.screws",
+                                    "kinedyn.model.robot",
                                     "kinedyn.models", "kinedyn._call"])
 def test_moved_names_are_where_the_modules_say(module):
     """Code moved to break the cycles: every module still has what its ``__all__`` lists,
@@ -270,6 +271,7 @@ def test_public_names_stay_where_users_import_them():
     for name in ("Robot", "Joint", "Link", "DHRow", "robot_from_dh", "robot_from_urdf"):
         assert getattr(kinedyn.model, name) is getattr(model.robot, name), name
     assert kinedyn.Joint is model.parts.Joint and kinedyn.Robot.from_urdf.__doc__
+    assert kinedyn.Robot.from_screws.__func__.__doc__ and model.robot.robot_from_screws
     # one name lookup, the same object everywhere
     assert kinedyn.as_robot is kinedyn.models.as_robot is _call.as_robot
 
