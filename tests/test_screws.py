@@ -408,6 +408,13 @@ def test_generated_code_and_simulation_on_a_helical_chain(geared):
     fixed = kd.simulate(r, q0, qd0, t, method="rk4", substeps=50)
     gen_run = kd.simulate(r, q0, qd0, t, method="rk4", substeps=50, codegen=True)
     _close(gen_run.q, fixed.q, "codegen simulate", 1e-10)
+    # and under a law whose model shares the plant's cos and sin (PD + gravity)
+    from kinedyn.control import PDGravity
+
+    law = PDGravity(r, 20.0 * np.ones(n), 5.0 * np.ones(n), np.zeros(n))
+    a = kd.simulate(r, q0, qd0, t, law, method="rk4", substeps=50)
+    b = kd.simulate(r, q0, qd0, t, law, method="rk4", substeps=50, codegen=True)
+    _close(b.q, a.q, "codegen PD + gravity", 1e-10)
 
 
 def test_symbolic_model_of_a_helical_chain():
@@ -604,3 +611,16 @@ def test_a_plant_of_another_pitch_is_another_model():
     b = kd.Robot.from_screws(S, M_FK)
     assert model_difference(a, b) == "joint 'joint3' pitch: 0.1 vs 0.2"
     assert model_difference(a, kd.Robot.from_screws(S_FK, M_FK)) == ""
+
+
+def test_helical_joints_where_kinds_are_read_outside_the_kernels():
+    """A helical joint turns and slides: not planar (the plots' 2-D view), not periodic
+    (the certificates need limits for it, and say which kind it is)."""
+    from kinedyn.plot.figures import _is_planar
+
+    r = kd.Robot.from_screws(np.array([[0, 0, 1, 0, 0, 0.1]], dtype=float).T, np.eye(4))
+    assert not _is_planar(r, kd.link_poses(r, np.zeros(1)))
+    flat = kd.Robot.from_screws(np.array([[0, 0, 1, 0, 0, 0]], dtype=float).T, np.eye(4))
+    assert _is_planar(flat, kd.link_poses(flat, np.zeros(1)))
+    with pytest.raises(kd.ModelError, match="'joint1' is helical with no finite limits"):
+        kd.certify(r)

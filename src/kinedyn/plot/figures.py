@@ -62,6 +62,8 @@ def _is_planar(robot, poses) -> bool:
         return False
     for i, j in enumerate(robot.joints):
         z = poses[i + 1, :3, :3] @ np.asarray(j.axis, dtype=float)
+        if j.kind == "helical":  # (its slide leaves the plane its turn keeps)
+            return False
         if j.kind == "revolute" and not np.allclose(np.abs(z[2]), 1.0, atol=1e-9):
             return False
         if j.kind == "prismatic" and abs(z[2]) > 1e-9:

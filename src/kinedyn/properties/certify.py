@@ -151,7 +151,7 @@ def _domain(robot) -> _Domain:
         if j.is_revolute:  # one turn (of gear * q for a geared joint)
             lo[i], hi[i] = -np.pi / j.gear, np.pi / j.gear
         elif not (np.isfinite(j.lower) and np.isfinite(j.upper)):
-            raise ModelError(f"joint {j.name!r} is prismatic with no finite limits "
+            raise ModelError(f"joint {j.name!r} is {j.kind} with no finite limits "
                              f"[{j.lower}, {j.upper}]: the constants are suprema over the "
                              "limit box, which needs finite limits", j.name, (j.lower, j.upper))
         else:
