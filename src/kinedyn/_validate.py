@@ -37,18 +37,6 @@ def not_finite(name: str, x: np.ndarray) -> ShapeError:
                       f"non-finite value {value} at index {where} (shape {x.shape})")
 
 
-def batch_pair(a: np.ndarray, b: np.ndarray, names: tuple[str, str]):
-    """Broadcast two ``(..., n)`` arrays to a common batch shape (C-contiguous copies)."""
-    if a.shape == b.shape:
-        return a, b
-    try:
-        shape = np.broadcast_shapes(a.shape, b.shape)
-    except ValueError:
-        raise ShapeError(names[1], f"broadcastable with {names[0]} {a.shape}", b.shape) from None
-    return (np.ascontiguousarray(np.broadcast_to(a, shape)),
-            np.ascontiguousarray(np.broadcast_to(b, shape)))
-
-
 # -- scalar options and pose targets (inverse kinematics) ------------------------------------
 
 def _real(x):
@@ -122,10 +110,3 @@ def pose_target_error(X, name: str = "target", tol: float = 1e-6,
     return ShapeError(name, "a rigid pose (..., 4, 4)", None,
                       f"not a rigid pose (orthonormal rotation, det +1, last row "
                       f"[0, 0, 0, 1]): {why}")
-
-
-def check_pose_target(X, name: str = "target", tol: float = 1e-6, rigid: bool = True) -> None:
-    """Raise :func:`pose_target_error`'s error if ``X`` ``(..., 4, 4)`` holds a bad pose."""
-    err = pose_target_error(X, name, tol, rigid)
-    if err is not None:
-        raise err

@@ -327,7 +327,6 @@ def tensor_norm_lower(X: np.ndarray, iters: int = 40) -> tuple[np.ndarray, np.nd
     A = (Xv @ x[:, :, None]).reshape(-1, n, n)
     val = np.linalg.svd(A, compute_uv=False)[..., 0]
     return val.reshape(lead), x.reshape(lead + (n,))
-    return val, x
 
 
 # -- branch and bound ------------------------------------------------------------------------
