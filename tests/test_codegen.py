@@ -26,7 +26,7 @@ from kinedyn.control import (
 )
 from kinedyn.dynamics import _kernels as DK
 from kinedyn.kernels import NONFINITE
-from kinedyn.kernels.tape import Tape, snap
+from kinedyn.kernels.tape import Tape, dot, snap
 
 ARM = kd.models.planar2r()
 PUMA = kd.models.load("puma560")
@@ -39,7 +39,10 @@ def test_tape_folds_constants_and_reuses_lines():
     x, y = tape.input("q[0]"), tape.input("q[1]")
     assert 0.0 * x == 0.0 and 1.0 * x is x and x + 0.0 is x and x - 0.0 is x
     assert (-1.0 * x).neg is x and -(-x) is x and x - x == 0.0
-    assert 2.0 * 3.0 + x is not None and (2.0 + 3.0) == 5.0
+    # constants meet on the tape (a robot's geometry in a sum of products): folded, no line
+    before = tape.ops
+    assert dot([2.0, 0.0, 1.5], [3.0, x, 0.0]) == 6.0 and tape.ops == before
+    assert dot([0.5, 1.0], [4.0, y]).name == (2.0 + y).name and tape.ops == before + 1
     a, b = x * y, y * x  # commutes: one line
     assert a is b
     assert (x + (-y)).name == (x - y).name  # x + (-y) is x - y, reused
@@ -51,6 +54,35 @@ def test_tape_folds_constants_and_reuses_lines():
     assert not any(line.startswith(a.name + " ") for line in live)  # x*y is dead
     with pytest.raises(ValueError, match="constant"):
         tape.call("cos", 0.3)
+
+
+def _expression(x, y, z, cos, sin):
+    """Every rewrite of the tape at least once: multiplications by 0, 1 and -1, additions
+    of 0, negations of negations, ``x + (-y)``, a commuted product reused, constants
+    folded, a division, ``cos`` and ``sin`` (plain floats: the reference value)."""
+    xy = x * y
+    return ((1.0 * x + 0.0) * (y - (-z)) + (x + (-y)) / 3.0 - (z * 2.0) * 3.0
+            + cos(x) * sin(y) * xy - (y * x) * 0.5 + (-(-z)) * 0.0 + (-1.0 * z) * (x - 0.0)
+            + dot([2.0, 0.0, -1.0], [x, y, cos(z)]) + (z - z) * y + xy / 1.0)
+
+
+def test_tape_lines_compute_the_expression(rng):
+    """The folded, reused and pruned lines, run as the generated kernels run them, give
+    the expression evaluated directly in floats."""
+    import math
+
+    tape = Tape()
+    q = [tape.input(f"q[{i}]") for i in range(3)]
+    root = _expression(*q, lambda v: tape.call("cos", v), lambda v: tape.call("sin", v))
+    tape.input("q[2] * q[2]")  # a line no output needs: pruned
+    lines = tape.live([f"out = {root.name}"])
+    assert len(lines) < tape.ops
+    for _ in range(20):
+        values = rng.uniform(-2.0, 2.0, 3)
+        ns = {"q": values, "cos": math.cos, "sin": math.sin}
+        exec("\n".join([*lines, f"out = {root.name}"]), ns)  # noqa: S102 - the tape's own lines
+        want = _expression(*values.tolist(), math.cos, math.sin)
+        assert abs(ns["out"] - want) <= 1e-14 * max(1.0, abs(want)), (values, ns["out"], want)
 
 
 def test_snap_removes_rounding_residue_only():
@@ -80,6 +112,7 @@ ROBOTS = {"planar2r": lambda: ARM, "puma560": lambda: PUMA,
           "random7": lambda: _random(7, 7)}
 
 
+@pytest.mark.slow  # the code-generation matrix
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_generated_kernels_equal_the_layers(name, rng):
     """Random chains have general axes through points off the link origin, prismatic
@@ -141,6 +174,32 @@ def test_generated_aba_against_pinocchio(which, rng):
             _close(g, pin.rnea(model, data, pin_q(model, q), qd, tau), "rnea")
 
 
+def test_generated_kernels_against_spec_planar2r(rng):
+    """SPEC.md's closed forms of the planar arm (section 3), with parameters away from the
+    defaults: an oracle that shares no code with the generator or the layer."""
+    from test_dynamics import spec_planar
+
+    p = dict(l1=0.7, l2=0.45, lc1=0.3, lc2=0.2, m1=2.5, m2=1.3, I1=0.11, I2=0.04, g0=9.81)
+    arm = kd.models.planar2r(**p)
+    c = compiled(arm)
+    gen = _codegen.dynamics_kernels(c.J, c.G)
+    out, e = np.empty(2), np.empty(1)
+    for _ in range(5):
+        q, qd, qdd = rng.uniform(-2, 2, (3, 2))
+        M, C, g, P = spec_planar(p, q, qd)
+        tau = M @ qdd + C @ qd + g
+        assert gen.gravity(c.J, c.G, q, 0, out) == 0
+        _close(out, g, "gravity")
+        assert gen.rnea(c.J, c.G, q, qd, qdd, 0, out) == 0
+        _close(out, tau, "rnea")
+        assert gen.aba(c.J, c.G, q, qd, tau, 0, out) == 0
+        _close(out, qdd, "aba", 1e-10)
+        gen.kinetic(c.J, c.G, q, qd, 0, e)
+        _close(e, [0.5 * qd @ M @ qd], "kinetic")
+        gen.potential(c.J, c.G, q, 0, e)
+        _close(e, [P], "potential")
+
+
 def test_generated_aba_reports_what_the_layers_does():
     # A massless last link: nothing moves with the last joint, whatever q.
     links = list(ARM.links)
@@ -189,6 +248,7 @@ def _agree(fast, slow, tol=1e-9):
             np.testing.assert_allclose(a, b, rtol=tol, atol=tol, err_msg=name)
 
 
+@pytest.mark.slow  # the code-generation matrix
 @pytest.mark.parametrize("law, limits", [(law, "ignore") for law in LAWS]
                          + [("pd-gravity", "clamp"), ("slotine-li", "stop")])
 def test_one_law_loop_equals_the_loop_of_every_law(law, limits, monkeypatch):
@@ -207,17 +267,26 @@ def test_one_law_loop_equals_the_loop_of_every_law(law, limits, monkeypatch):
     _agree(one, every, tol=1e-12)
 
 
-def test_one_law_loop_holds_one_law_and_falls_back_without_a_cache(monkeypatch):
-    import inspect
+def _laws_called(fn) -> set:
+    """The control laws (``_law_*`` functions) that a compiled function's code calls."""
+    return {name for name in fn.py_func.__code__.co_names if name.startswith("_law_")}
 
+
+def test_one_law_loop_holds_one_law_and_falls_back_without_a_cache(monkeypatch):
     from kinedyn.control import _kernels as CK
     from kinedyn.errors import KinedynError
 
     loop = _codegen.law_kernel(CK.PD_GRAVITY, False)
-    control = inspect.getsource(sys.modules[loop.py_func.__module__].control)
-    assert "_law_pd(True," in control and "_law_slotine_li" not in control
-    assert "pass  # this module is generated for runs without hard stops" in inspect.getsource(
-        sys.modules[loop.py_func.__module__]._clamp)
+    mod = sys.modules[loop.py_func.__module__]
+    assert mod is not CK
+    # its control calls one law (the loop of every law calls them all) ...
+    assert _laws_called(mod.control) == {"_law_pd"}
+    assert _laws_called(CK.control) == {"_law_pd", "_law_computed_torque", "_law_pd_plus",
+                                        "_law_slotine_li"}
+    # ... and its hard stops do nothing: they touch none of their arguments
+    assert mod._clamp.py_func(*[None] * 11) is None
+    with pytest.raises(AttributeError):  # the loop of every law's reads them
+        CK._clamp.py_func(*[None] * 11)
 
     def no_cache(*args):
         raise KinedynError("kinedyn needs a writable directory")
@@ -227,6 +296,7 @@ def test_one_law_loop_holds_one_law_and_falls_back_without_a_cache(monkeypatch):
     assert _codegen.law_kernel(CK.PD_GRAVITY, False) is CK.simulate_rows
 
 
+@pytest.mark.slow  # the code-generation matrix
 @pytest.mark.parametrize("law", list(LAWS))
 def test_codegen_loop_equals_the_generic_loop(law):
     ctl = LAWS[law](ARM, np.array([0.5, -0.4]))
@@ -262,27 +332,66 @@ def test_codegen_puma_batch_euler_limits_and_a_wrong_model():
         assert (fast.stop_time == slow.stop_time) or np.isnan(fast.stop_time)
 
 
+def _counts_references(disp) -> bool:
+    return disp.targetoptions.get("_nrt", True) is not False
+
+
+def _defined_here(mod):
+    """The compiled functions the module ``mod`` defines (not the layer's it imports)."""
+    return {name: v for name, v in vars(mod).items()
+            if hasattr(v, "targetoptions") and v.py_func.__module__ == mod.__name__}
+
+
+def _calls(disp) -> set:
+    """The global names a compiled function's code calls or reads."""
+    return set(disp.py_func.__code__.co_names)
+
+
 def test_codegen_drops_reference_counting_only_where_nothing_allocates():
+    """The loop's functions compiled without reference counts (numba's ``_nrt=False``)
+    are exactly those of an allocation-free law without hard stops; those of the plant
+    call the ABA that reuses the law's cos q, sin q. (The machine code of such a step is
+    read in :func:`test_light_codegen_loop_has_no_reference_counts_in_its_machine_code`.)"""
+    from kinedyn.control._kernels import COMPUTED_TORQUE, PD_GRAVITY, PD_PLUS, SLOTINE_LI
+    from kinedyn.kernels._jit import InternalDispatcher, counts_references
+
+    if not counts_references():
+        pytest.skip("this numba has no _nrt option")
     c = compiled(ARM)
     heavy = compiled(ARM.with_payload(1.0))
-    from kinedyn.control._kernels import COMPUTED_TORQUE, PD_GRAVITY, PD_PLUS, SLOTINE_LI
 
-    src = _codegen._source(c.J, c.G, 0, c.J, c.G, PD_GRAVITY, False)
-    for name in ("control", "_advance", "_run", "_record", "_kinetic"):
-        assert f"@kernel(refcount=False, internal=True)\ndef {name}(" in src
+    def module(Jc, Gc, ctrl, clamp):
+        return _codegen.load(_codegen._source(c.J, c.G, 0, Jc, Gc, ctrl, clamp))
+
+    mod = module(c.J, c.G, PD_GRAVITY, False)
+    light = ("control", "_advance", "_run", "_record", "_deriv", "_kinetic", "_potential",
+             "_clamp")
+    for name in light:
+        fn = getattr(mod, name)
+        assert isinstance(fn, InternalDispatcher) and not _counts_references(fn), name
+    assert _counts_references(mod.simulate_rows)  # the threads' entry: the caller's arrays
     # the law's gravity leaves cos q, sin q for the plant's ABA at the same q
-    for call in ("st = aba_reusing(J, G, qa, va, tau, flags, Kv[j], R[6:8])",
-                 "return aba_reusing(J, G, q, qd, tau, flags, qdd, R[6:8])",
-                 "gravity_sharing(Jc, Gc, q, 0, tau, R[6:8])"):
-        assert call in src
-    src = _codegen._source(c.J, c.G, 0, heavy.J, heavy.G, PD_GRAVITY, False)
-    assert "@kernel(refcount=False, internal=True)\ndef _advance(" in src
-    assert "def _run(" not in src.split("# --- generated")[1]  # the energies stay the layer's
-    src = _codegen._source(c.J, c.G, 0, c.J, c.G, COMPUTED_TORQUE, False)
-    assert "@kernel(refcount=False, internal=True)\ndef _run(" in src  # on the generated RNEA
-    assert "rnea_sharing(Jc, Gc, q, qd, R[2], 0, tau, R[6:8])" in src
+    assert "gravity_sharing" in _calls(mod._law_pd) and "gravity" not in _calls(mod._law_pd)
+    for name in ("_advance", "_deriv"):
+        assert "aba_reusing" in _calls(getattr(mod, name))
+        assert "aba" not in _calls(getattr(mod, name)), name
+    # the energies are the plant's: generated for the robot, not the layer's
+    assert mod.kinetic is not DK.kinetic and mod.potential is not DK.potential
+    # a controller's model that is not the plant: its steps are light, its energies
+    # (and the run that records them) stay the layer's, with their reference counts
+    mod = module(heavy.J, heavy.G, PD_GRAVITY, False)
+    assert not _counts_references(mod._advance) and not _counts_references(mod.control)
+    assert _counts_references(mod._run) and _counts_references(mod._record)
+    assert mod.kinetic is DK.kinetic and mod.potential is DK.potential
+    # computed torque runs light on the generated RNEA, sharing its trigonometry too
+    mod = module(c.J, c.G, COMPUTED_TORQUE, False)
+    assert not _counts_references(mod._run) and mod.rnea is not DK.rnea
+    assert "rnea_sharing" in _calls(mod._law_computed_torque)
+    # hard stops (the impulse's CRBA allocates) and the allocating laws: counted everywhere
     for ctrl, clamp in ((PD_GRAVITY, True), (PD_PLUS, False), (SLOTINE_LI, False)):
-        assert "refcount=False" not in _codegen._source(c.J, c.G, 0, c.J, c.G, ctrl, clamp)
+        fns = _defined_here(module(c.J, c.G, ctrl, clamp))
+        assert "_advance" in fns and "control" in fns
+        assert all(_counts_references(fn) for fn in fns.values()), (ctrl, clamp)
 
 
 LIGHT_LLVM = r"""
@@ -302,6 +411,7 @@ print("aba_reusing" in ir, ir.count("NRT_incref"), ir.count("NRT_decref"))
 """
 
 
+@pytest.mark.slow  # a cold process: compiles the loop
 def test_light_codegen_loop_has_no_reference_counts_in_its_machine_code(tmp_path):
     """What the flags promise, read from the compiled step itself: no NRT_incref or
     NRT_decref anywhere in a PD + gravity step's LLVM (its callees included). In a process
