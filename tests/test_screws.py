@@ -624,3 +624,9 @@ def test_helical_joints_where_kinds_are_read_outside_the_kernels():
     assert _is_planar(flat, kd.link_poses(flat, np.zeros(1)))
     with pytest.raises(kd.ModelError, match="'joint1' is helical with no finite limits"):
         kd.certify(r)
+
+
+def test_the_table_shows_pitch_and_gear():
+    text = str(_ur3())
+    assert "revolute gear 1.41421" in text
+    assert "helical 0.1 m/rad" in str(kd.Robot.from_screws(S_FK, M_FK))

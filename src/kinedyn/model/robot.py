@@ -343,7 +343,9 @@ class Robot:
                 geo = [_num(j.dh[0]), _angle(j.dh[1]), _num(j.dh[2]), _angle(j.dh[3])]
             else:
                 geo = [_vec(j.origin[:3, 3]), _vec(_rpy(j.origin)), _vec(j.axis)]
-            rows.append([j.name, j.kind, *geo, lim, l.name, _num(l.mass)])
+            kind = j.kind + (f" {_num(j.pitch)} m/rad" if j.kind == "helical" else "") \
+                + (f" gear {_num(j.gear)}" if j.gear != 1.0 else "")
+            rows.append([j.name, kind, *geo, lim, l.name, _num(l.mass)])
         return head, rows
 
     def __str__(self) -> str:
