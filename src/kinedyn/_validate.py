@@ -79,7 +79,11 @@ def whole_number(x, name: str, *, none: bool = False, minimum: int | None = 0) -
     return int(v)
 
 
-def pose_target_error(X, name: str = "target", tol: float = 1e-6,
+# How far from orthonormal a pose target's rotation may be [-] (kd.ik, kd.ik_analytic).
+RIGID_TOL = 1e-6
+
+
+def pose_target_error(X, name: str = "target", tol: float = RIGID_TOL,
                       rigid: bool = True) -> ShapeError | None:
     """The error for the first pose of ``X`` ``(..., 4, 4)`` that is not a finite rigid pose
     (rotation orthonormal with det +1 within ``tol``, when ``rigid``; last row exactly

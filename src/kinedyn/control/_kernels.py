@@ -40,6 +40,8 @@ from __future__ import annotations
 import numpy as np
 
 from kinedyn.compiled import C_ARMATURE
+# (a line of its own: kinedyn.control._codegen takes the next one out of the loop's source)
+from kinedyn.dynamics._kernels import ARMATURE
 from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, potential, rnea
 from kinedyn.dynamics._regressor_kernels import SLOTINE, regressor
 from kinedyn.kernels._jit import kernel
@@ -51,7 +53,6 @@ njit = kernel  # FMA contraction, cached, never failing at import (kinedyn.kerne
 NONE, PD, PD_GRAVITY, COMPUTED_TORQUE, PD_PLUS, SLOTINE_LI = 0, 1, 2, 3, 4, 5
 RK4, SEMI_IMPLICIT_EULER = 0, 1
 IGNORE_LIMITS, STOP_AT_LIMITS, CLAMP_AT_LIMITS = 0, 1, 2
-ARMATURE = 1
 RUN_NONFINITE = -1000
 
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kinedyn.control import _kernels as _codes  # the compiled loop's law codes
 from kinedyn.errors import ArgumentError, ShapeError
 
 __all__ = ["Controller", "PD", "PDGravity", "ComputedTorque", "PDPlus", "SlotineLi",
@@ -57,7 +58,8 @@ def model_difference(model, plant, *, rtol: float = 1e-9) -> str:
     >>> model_difference(kd.models.planar2r(), kd.models.planar2r(m2=2.0))
     "link 'link2' m: 1 vs 2"
     """
-    from kinedyn.compiled import C_ARMATURE, C_AXIS, C_INERTIA, C_KIND, C_P, C_POINT, compiled
+    from kinedyn.compiled import (C_ARMATURE, C_AXIS, C_INERTIA, C_KIND, C_P, C_POINT,
+                                  G_GRAVITY, compiled)
 
     if model is plant:
         return ""
@@ -86,9 +88,10 @@ def model_difference(model, plant, *, rtol: float = 1e-9) -> str:
         i = int(np.argmax(bad))
         return (f"joint {model.joints[i].name!r} pitch: {a.J[i, C_PITCH]:.6g} vs "
                 f"{b.J[i, C_PITCH]:.6g}")
-    bad = off(a.G[:3], b.G[:3])
+    ga, gb = a.G[G_GRAVITY:G_GRAVITY + 3], b.G[G_GRAVITY:G_GRAVITY + 3]
+    bad = off(ga, gb)
     if bad.any():
-        return f"gravity: {np.round(a.G[:3], 6).tolist()} vs {np.round(b.G[:3], 6).tolist()}"
+        return f"gravity: {np.round(ga, 6).tolist()} vs {np.round(gb, 6).tolist()}"
     return ""
 
 
@@ -425,7 +428,7 @@ class PD(Controller):
     NaN, in :meth:`V` and in a simulation.
     """
 
-    code = 1
+    code = _codes.PD
     name = "pd"
 
     def __init__(self, robot, Kp, Kd, q_des, *, tau_max=None, model_mismatch=False):
@@ -485,7 +488,7 @@ class PDGravity(Controller):
     True
     """
 
-    code = 2
+    code = _codes.PD_GRAVITY
     name = "pd-gravity"
 
     def __init__(self, robot, Kp, Kd, q_des, *, tau_max=None, model_mismatch=False):
@@ -523,7 +526,7 @@ class ComputedTorque(Controller):
     ``Vdot = -x^T x``.
     """
 
-    code = 3
+    code = _codes.COMPUTED_TORQUE
     name = "computed-torque"
 
     def __init__(self, robot, Kp, Kd, reference, *, tau_max=None, model_mismatch=False):
@@ -571,7 +574,7 @@ class PDPlus(Controller):
     (a time-varying LaSalle / Matrosov argument) ``e, ed -> 0``.
     """
 
-    code = 4
+    code = _codes.PD_PLUS
     name = "pd-plus"
 
     def __init__(self, robot, Kp, Kd, reference, *, tau_max=None, model_mismatch=False):
@@ -637,7 +640,7 @@ class SlotineLi(Controller):
     """
 
     name = "slotine-li"
-    code = 5
+    code = _codes.SLOTINE_LI
 
     def __init__(self, robot, Lambda, K, Gamma, reference, theta0, *, tau_max=None,
                  model_mismatch=False):

@@ -30,13 +30,24 @@ from typing import Any
 
 import numpy as np
 
+from kinedyn.control._kernels import (
+    CLAMP_AT_LIMITS,
+    IGNORE_LIMITS,
+    NONE,
+    RK4,
+    SEMI_IMPLICIT_EULER,
+    SLOTINE_LI,
+    STOP_AT_LIMITS,
+)
 from kinedyn.errors import ArgumentError, KinedynError, ModelError, ShapeError
 
 __all__ = ["simulate", "SimulationResult", "StepSizeWarning", "check_result_size"]
 
-FIXED = {"rk4": 0, "semi-implicit-euler": 1}
+FIXED = {"rk4": RK4, "semi-implicit-euler": SEMI_IMPLICIT_EULER}
 ADAPTIVE = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 LIMITS = ("ignore", "stop", "clamp")
+# The compiled loop's code of each limit mode.
+LIMIT_CODES = {"ignore": IGNORE_LIMITS, "stop": STOP_AT_LIMITS, "clamp": CLAMP_AT_LIMITS}
 # |h lambda| up to which a fixed step keeps the fastest mode lambda of a linear system
 # from growing: RK4's region reaches 2.785 on the negative real axis and 2.828 on the
 # imaginary one; semi-implicit Euler keeps an undamped oscillator for h omega < 2 (and a
@@ -161,7 +172,7 @@ def _times(t) -> np.ndarray:
 
 
 def _robots(robot):
-    from kinedyn.compiled import compiled
+    from kinedyn.compiled import C_KIND, compiled
     from kinedyn.model import Robot
 
     if isinstance(robot, Robot):
@@ -172,7 +183,7 @@ def _robots(robot):
     first = compiled(robots[0]).J
     for r in robots[1:]:
         J = compiled(r).J
-        if J.shape != first.shape or np.any(J[:, 18] != first[:, 18]):
+        if J.shape != first.shape or np.any(J[:, C_KIND] != first[:, C_KIND]):
             raise ModelError(f"robot {r.name!r}: a batch of robots needs one structure "
                              f"(same joints and kinds) as {robots[0].name!r}", r.name)
     return robots, True
@@ -380,7 +391,7 @@ def _is_builtin(controller, tau_fn) -> bool:
 
     return tau_fn is None and (controller is None or (
         isinstance(controller, Controller) and controller.code is not None
-        and (controller.nz == 0 or controller.code == 5)))
+        and (controller.nz == 0 or controller.code == SLOTINE_LI)))
 
 
 def _gib(nbytes: float) -> str:
@@ -636,6 +647,7 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
                   joint_limits, progress, batch, method, codegen=False, stability=None):
     from kinedyn._call import parallel_rows
     from kinedyn.compiled import compiled
+    from kinedyn.dynamics._kernels import ARMATURE, FRICTION
     from kinedyn.trajectory import constant
 
     n = robots[0].n
@@ -646,7 +658,7 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
     Gs = np.stack([compiled(r).G for r in robots])
     Js.setflags(write=False)
     Gs.setflags(write=False)
-    flags = (1 if armature else 0) | (2 if friction else 0)
+    flags = (ARMATURE if armature else 0) | (FRICTION if friction else 0)
     model = robots[0] if controller is None else controller.robot
     Jc, Gc = compiled(model).J, compiled(model).G
     if controller is None:
@@ -687,7 +699,7 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
         return c(K.diagonal()[None, :]) if np.array_equal(K, np.diag(K.diagonal())) else c(K)
 
     args = (gain(Kp), gain(Kd), c(P), float(v0), c(Gam), c(theta), ro(ref.breaks), ro(ref.coeffs),
-            c(tau_ff), c(tmax), c(lower), c(upper), LIMITS.index(joint_limits))
+            c(tau_ff), c(tmax), c(lower), c(upper), LIMIT_CODES[joint_limits])
     tc = c(t)
     from kinedyn.control import _codegen
 
@@ -723,9 +735,9 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
         running = status == 0
         status[running] = INTERRUPTED
         t_stop[running] = t[done - 1]
-    has_v = ctrl != 0
+    has_v = ctrl != NONE
     h, rho = stability if stability is not None else (float(np.max(np.diff(t))) / nsub, np.nan)
-    if ctrl == 0 or controller is None:
+    if ctrl == NONE or controller is None:
         torque = _torque_fn(None, None, tau_ff)
     else:
         torque = _torque_fn(controller, None, tau_ff)

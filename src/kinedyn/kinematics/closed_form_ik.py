@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 
 from kinedyn._call import entry, parallel_rows
-from kinedyn._validate import joint_array, not_finite, pose_target_error
+from kinedyn._validate import RIGID_TOL, joint_array, not_finite, pose_target_error
 from kinedyn.compiled import compiled
 from kinedyn.errors import ArgumentError, JointLimitError, ShapeError, UnreachableError
 from kinedyn.kinematics import _ik_analytic_kernels as K
@@ -63,10 +63,9 @@ from kinedyn.spatial import pose_inverse
 
 __all__ = ["ik_analytic", "AnalyticIKResult"]
 
-RIGID_TOL = 1e-6      # how far from orthonormal a target rotation may be [-] (as kd.ik)
 ACCEPT_TOL = K.ACCEPT_TOL
 SINGULAR_TOL = K.SINGULAR_TOL
-TURN = 2.0 * np.pi
+TURN = K.TURN
 # Rows per thread of a batch at least: a six-axis target takes a few us (a planar one ~1 us),
 # handing a slice to the thread pool ~20 us.
 MIN_ROWS = 32

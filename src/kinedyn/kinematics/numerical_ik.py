@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from kinedyn._validate import (
+    RIGID_TOL,
     joint_array,
     not_finite,
     pose_target_error,
@@ -37,15 +38,13 @@ from kinedyn._validate import (
     whole_number,
 )
 from kinedyn._call import as_robot, parallel_rows
-from kinedyn.compiled import C_P, C_POINT, compiled
+from kinedyn.compiled import C_P, C_POINT, G_TOOL_P, compiled
 from kinedyn.errors import ShapeError
 from kinedyn.kinematics import _ik_kernels as K
 from kinedyn.kernels.algebra import all_finite
 from kinedyn.kinematics._structure import is_planar_xy, require_planar_xy
 
 __all__ = ["ik", "IKResult"]
-
-RIGID_TOL = 1e-6  # how far from orthonormal a target rotation may be [-]
 
 
 @dataclass(frozen=True)
@@ -124,7 +123,7 @@ def _reach(c) -> float:
     that makes the weighted problem the same for a robot of any size."""
     L = float(np.sum(np.linalg.norm(c.J[:, C_P:C_P + 3], axis=1))
               + np.sum(np.linalg.norm(c.J[:, C_POINT:C_POINT + 3], axis=1))
-              + np.linalg.norm(c.G[12:15]))
+              + np.linalg.norm(c.G[G_TOOL_P:G_TOOL_P + 3]))
     return L if L > 0.0 else 1.0
 
 
