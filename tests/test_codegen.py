@@ -1,6 +1,8 @@
-"""Code generated per robot: the scalar tape, the generated ABA, gravity and energies against
-the layer's kernels and Pinocchio, and ``simulate(codegen=True)`` against the generic loop
-for every law, with its cache and its errors."""
+"""Code generated per robot: the scalar tape (its lines run against the expression in
+floats), the generated ABA, RNEA, gravity and energies against the layer's kernels,
+Pinocchio and SPEC.md's planar arm, and ``simulate(codegen=True)`` against the generic loop
+for every law, with its cache and its errors. What the generated modules hold is read from
+their compiled functions (options, the names they call), never from their source text."""
 import dataclasses
 import os
 import sys
@@ -50,8 +52,9 @@ def test_tape_folds_constants_and_reuses_lines():
     z = x * 2.5 + y
     assert tape.ops == before + 2
     live = tape.live([f"out[0] = {z.name}"])
-    assert all("q[" in line or "2.5" in line or " + " in line for line in live)
-    assert not any(line.startswith(a.name + " ") for line in live)  # x*y is dead
+    ns = {"q": [0.3, -0.7]}
+    exec("\n".join(live), ns)  # noqa: S102 - the tape's own lines
+    assert ns[z.name] == 0.3 * 2.5 - 0.7 and a.name not in ns  # x*y, dead, is not computed
     with pytest.raises(ValueError, match="constant"):
         tape.call("cos", 0.3)
 
