@@ -194,7 +194,10 @@ def test_real_arms_fresh_samples_never_exceed_the_bounds(arm_report):
     robot, rep = arm_report
     from kinedyn.dynamics.derivatives import gravity_jacobian, mass_matrix_derivatives
 
-    q = np.random.default_rng(99).uniform(-np.pi, np.pi, (300, robot.n))
+    # the constants are suprema over the report's domain (the limit box by default)
+    lo, hi = np.array(rep.box).T
+    assert rep.domain == "limits" and np.all(hi - lo <= 2 * np.pi + 1e-12)
+    q = np.random.default_rng(99).uniform(lo, hi, (300, robot.n))
     ev = np.linalg.eigvalsh(kd.mass_matrix(robot, q))
     g = kd.gravity_vector(robot, q)
     Dg = gravity_jacobian(robot, q)
@@ -352,7 +355,7 @@ def test_cli_certify_text_and_json(capsys):
     assert cli.main(["certify", "planar2r", "--samples", "32", "--seed", "3", "--json",
                      "--sampled"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["robot"] == "planar2r" and d["seed"] == 3 and d["holds"] is True
+    assert d["robot"] == "planar2r" and d["seed"] == 3 and d["holds"] == "sampled"
     assert len(d["properties"]) == 6
     assert cli.main(["certify", "scara", "--samples", "32", "--seed", "1", "--sampled",
                      "--json"]) == 0
@@ -399,7 +402,8 @@ def test_random_revolute_chains_bounds_hold_on_fresh_samples(robot):
     # expansion's degree (2 per joint for M, 1 for g) holds, or fit() would refuse
     rep = certify(robot, samples=64, seed=3, boxes=200)
     assert rep.holds, str(rep)
-    q = np.random.default_rng(1).uniform(-np.pi, np.pi, (400, robot.n))
+    lo, hi = np.array(rep.box).T  # the domain of the suprema (the limit box if any)
+    q = np.random.default_rng(1).uniform(lo, hi, (400, robot.n))
     ev = np.linalg.eigvalsh(kd.mass_matrix(robot, q))
     b2, b5 = rep[2].bound, rep[5].bound
     assert b2["alpha"] <= ev[:, 0].min() and ev[:, -1].max() <= b2["beta"]
@@ -427,7 +431,8 @@ def test_bounds_hold_for_pinocchio_on_the_ur5_urdf():
     model, _ = to_pinocchio(robot)
     data = model.createData()
     lmin, lmax, gmax = np.inf, 0.0, 0.0
-    for q in np.random.default_rng(4).uniform(-np.pi, np.pi, (200, robot.n)):
+    lo, hi = np.array(rep.box).T
+    for q in np.random.default_rng(4).uniform(lo, hi, (200, robot.n)):
         M = pin.crba(model, data, q)
         M = np.triu(M) + np.triu(M, 1).T
         ev = np.linalg.eigvalsh(M)
@@ -443,6 +448,9 @@ def test_tour_section_certifies_planar2r_and_puma560():
 
     text = tour_section()
     assert "planar2r" in text and "puma560" in text
-    assert text.count("every property holds: True") == 2
+    # 3 and 6 are sampled checks of the code, so no arm is proved as a whole; the bounds
+    # prove 1, 2, 4, 5 of planar2r
+    assert text.count("holds: sampled") == 2
+    assert "proved: 1, 2, 4, 5; sampled: 3, 6" in text
     # SPEC's closed form of k is printed next to the certified estimate
     assert f"{np.hypot(1.5 * 9.81 + 0.5 * 9.81, 0.5 * 9.81):.6g}" in text

@@ -23,6 +23,16 @@ def _line(rep, key) -> str:
     raise KeyError(key)
 
 
+def _verdicts(rep) -> str:
+    """``"proved: 1, 2; sampled: 3"``: which properties each verdict covers."""
+    out = []
+    for word in ("proved", "sampled", "unproved"):
+        nums = [str(e.number) for e in rep if e.holds == word]
+        if nums:
+            out.append(f"{word}: {', '.join(nums)}")
+    return "; ".join(out)
+
+
 def tour_section() -> str:
     """Text of the tour section: certify SPEC.md's arm and the PUMA 560, with numbers."""
     head = "== Certificates of the properties (kd.properties.certify) " + "=" * 17
@@ -30,7 +40,8 @@ def tour_section() -> str:
     rep = certify(arm, samples=1024, seed=0)
     a = (0.5 * 1.0 + 1.0 * 1.0) * 9.81
     b = 1.0 * 0.5 * 9.81
-    lines = [head, f"planar2r ({rep.seconds:.1f} s): every property holds: {rep.holds}"]
+    lines = [head, f"planar2r ({rep.seconds:.1f} s, over the {rep.domain}): holds: {rep.holds} "
+             f"({_verdicts(rep)})"]
     lines += [_line(rep, k) for k in ("alpha", "beta", "k_M", "k_c", "k", "k_g")]
     lines.append(f"    SPEC closed form: k = sqrt((a + b)^2 + b^2) = {np.hypot(a + b, b):.6g}; "
                  f"the book's beta_book = {rep[2].estimate['beta_book']:.4g}, "
@@ -40,12 +51,13 @@ def tour_section() -> str:
                  f"Y theta = tau to {rep[6].estimate['regressor_residual']:.2g}")
     puma = kd.models.load("puma560")
     rp = certify(puma, samples=1024, seed=0, boxes=1500)
-    lines.append(f"puma560 ({rp.seconds:.1f} s, 1024 samples, 1500 boxes per constant): "
-                 f"every property holds: {rp.holds}")
+    lines.append(f"puma560 ({rp.seconds:.1f} s, 1024 samples, 1500 boxes per constant, over "
+                 f"the joint-limit box): holds: {rp.holds} ({_verdicts(rp)})")
     lines += [_line(rp, k) for k in ("alpha", "beta", "k_M", "k_c", "k", "k_g")]
-    if not rp[1].method == "bound":
+    if rp[1].holds != "proved":
         lines.append("    (positive definiteness: sampled; the rigorous bound of alpha is not "
                      "positive, the wrist's inertias are 1e5 times smaller than the arm's)")
     lines.append("  `kinedyn certify MODEL` prints the whole table; the bounds are rigorous "
-                 "(branch and bound on the exact Fourier expansion of M and g).")
+                 "(branch and bound on the exact Fourier expansion of M and g). 'proved': a "
+                 "bound shows it on the whole domain; 'sampled': true at every sample only.")
     return "\n".join(lines)

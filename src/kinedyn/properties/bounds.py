@@ -33,6 +33,8 @@ one of the ``2^d`` vertices. Hence, rigorously,
 
     sup_box f(T) <= max_vertices f(T(c) + sum_j v_j r_j L_j(c)) + c_f ||E||_F.
 
+The search starts from the torus, or from the joint-limit box when one is given (``T`` is
+periodic, so any box is a box of the torus, and one of a whole turn is the torus itself).
 Branch and bound splits the boxes whose bound exceeds the best value found (the sampled and
 refined estimate, or an exact value at a box centre) by more than ``rtol``, each along the
 coordinate that costs it most (its share of the affine spread and of the remainder); the
@@ -56,7 +58,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from kinedyn.errors import ModelError
+from kinedyn.errors import ArgumentError, ModelError
 
 __all__ = ["TrigPoly", "fit", "Functional", "FUNCTIONALS", "branch_and_bound", "BoundResult",
            "tensor_norm_lower"]
@@ -383,8 +385,9 @@ def _chunk_task(args):
 
 def branch_and_bound(poly: TrigPoly, fname: str, lower: float, *, factor: float = 1.0,
                      rtol: float = 0.01, budget: int = 20000, client=None,
-                     progress=None) -> BoundResult:
-    """A rigorous upper bound of ``sup_q f(T(q))`` over the torus (see the module docstring).
+                     progress=None, box=None) -> BoundResult:
+    """A rigorous upper bound of ``sup_q f(T(q))`` over the torus, or over the box ``box``
+    (see the module docstring).
 
     Args:
         poly: the trigonometric polynomial ``T``.
@@ -395,6 +398,10 @@ def branch_and_bound(poly: TrigPoly, fname: str, lower: float, *, factor: float 
         budget: the largest number of boxes to evaluate.
         client: a ``dask.distributed.Client`` whose workers evaluate the chunks, or None.
         progress: a callable ``progress(boxes_evaluated)`` or None.
+        box: ``(lo, hi)``, each ``(n,)`` [rad]: the supremum over ``lo <= q <= hi`` (the
+            joint-limit box), or None for the torus. ``T`` is periodic, so a range of a
+            whole turn or more is the torus in that coordinate; ``lower`` must then be a
+            value attained inside the box.
     """
     F, _ = functional(fname, factor)
     # the smallest terms cost time and little else: up to 0.2 % of the best value joins the
@@ -408,6 +415,15 @@ def branch_and_bound(poly: TrigPoly, fname: str, lower: float, *, factor: float 
     centers = np.zeros((1, n))
     centers[:, dims] = np.pi
     radii = np.full((1, d), np.pi)
+    if box is not None:
+        lo, hi = (np.asarray(b, dtype=float).reshape(n) for b in box)
+        if not np.all(np.isfinite(lo[dims]) & np.isfinite(hi[dims]) & (lo[dims] <= hi[dims])):
+            raise ArgumentError("box", box, f"expected finite lo <= hi on joints "
+                                f"{dims.tolist()}, given lo = {lo.tolist()}, hi = {hi.tolist()}")
+        # a whole turn or more: the torus (the smaller box, of one turn, is as valid)
+        span = np.minimum(hi - lo, 2 * np.pi)
+        centers[:, dims] = np.where(hi - lo >= 2 * np.pi, np.pi, (lo + hi) / 2)[dims]
+        radii[:] = span[dims] / 2
     # the best bound known on each box: a child lies inside its parent, so the parent's
     # bound holds for it too, and the smaller of the two is kept. Without it a split can
     # loosen the bound (the children's remainders need not be smaller than the parent's),

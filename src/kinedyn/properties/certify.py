@@ -22,7 +22,7 @@ from kinedyn.errors import ArgumentError, ModelError
 from kinedyn.properties import bounds as B
 from kinedyn.properties.report import PropertyEntry, PropertyReport
 
-__all__ = ["certify", "DEFAULT_SAMPLES", "DEFAULT_BOXES"]
+__all__ = ["certify", "DEFAULT_SAMPLES", "DEFAULT_BOXES", "DOMAINS"]
 
 DEFAULT_SAMPLES = 4096
 DEFAULT_BOXES = 15000
@@ -135,32 +135,68 @@ def _sample_chunk(shipped, q, qd, qdd, coriolis):
 
 
 # -- the parts of certify ------------------------------------------------------------------
+DOMAINS = ("limits", "torus")
+
+
 @dataclass(frozen=True)
 class _Domain:
+    """The joint-space box the constants are suprema over: ``[lo, hi]`` per joint.
+
+    ``name`` is ``"limits"`` (the joint-limit box; a revolute joint whose range spans a
+    whole turn keeps the turn) or ``"torus"`` (one turn per revolute joint, the limits for
+    a prismatic one, which has no torus). ``revolute``: the rigorous bounds apply (revolute
+    joints without gear ratios: trigonometric polynomials of period 2 pi in q)."""
+
     lo: np.ndarray
     hi: np.ndarray
     revolute: bool
+    name: str = "torus"
 
     def clip(self, q):
         return np.clip(q, self.lo, self.hi)
 
+    @property
+    def whole_turns(self) -> bool:
+        """True when the box is the torus on every revolute joint."""
+        return self.name == "torus" or bool(np.all(self.hi - self.lo >= 2 * np.pi - 1e-12))
 
-def _domain(robot) -> _Domain:
+
+def _finite(j) -> bool:
+    return bool(np.isfinite(j.lower) and np.isfinite(j.upper))
+
+
+def _default_domain(robot) -> str:
+    """``"limits"`` where every joint has finite limits, else ``"torus"``."""
+    return "limits" if all(_finite(j) for j in robot.joints) else "torus"
+
+
+def _domain(robot, domain: str | None = None) -> _Domain:
+    explicit = domain is not None
+    domain = _default_domain(robot) if domain is None else domain
     lo, hi = np.empty(robot.n), np.empty(robot.n)
     for i, j in enumerate(robot.joints):
-        if j.is_revolute:  # one turn (of gear * q for a geared joint)
-            lo[i], hi[i] = -np.pi / j.gear, np.pi / j.gear
-        elif not (np.isfinite(j.lower) and np.isfinite(j.upper)):
-            raise ModelError(f"joint {j.name!r} is {j.kind} with no finite limits "
-                             f"[{j.lower}, {j.upper}]: the constants are suprema over the "
-                             "limit box, which needs finite limits", j.name, (j.lower, j.upper))
+        turn = 2 * np.pi / j.gear if j.is_revolute else np.inf
+        if not _finite(j) and (domain == "limits" or not j.is_revolute):
+            what = ("the joint-limit box needs finite limits on every joint (use "
+                    "domain='torus' for revolute joints without limits)"
+                    if domain == "limits" else
+                    "a prismatic joint has no torus: the constants are suprema over its "
+                    "limits, which must be finite")
+            msg = (f"joint {j.name!r} is {j.kind} with no finite limits [{j.lower}, "
+                   f"{j.upper}]: {what}")
+            if explicit:
+                raise ArgumentError("domain", domain, msg)
+            raise ModelError(msg, j.name, (j.lower, j.upper))
+        if j.is_revolute and (domain == "torus" or j.upper - j.lower >= turn):
+            lo[i], hi[i] = -turn / 2, turn / 2  # one turn (of gear * q for a geared joint)
         else:
             lo[i], hi[i] = j.lower, j.upper
     # (the rigorous bounds need the torus of period 2 pi in q: no gear ratios)
-    return _Domain(lo, hi, robot.all_revolute and all(j.gear == 1.0 for j in robot.joints))
+    return _Domain(lo, hi, robot.all_revolute and all(j.gear == 1.0 for j in robot.joints),
+                   domain)
 
 
-def _check(robot, samples, seed, method, client, boxes, rtol):
+def _check(robot, samples, seed, method, client, boxes, rtol, domain):
     if not isinstance(robot, kd.Robot):
         raise ArgumentError("robot", robot, f"expected a kinedyn.Robot, given "
                             f"{type(robot).__name__}")
@@ -185,6 +221,9 @@ def _check(robot, samples, seed, method, client, boxes, rtol):
         raise ArgumentError("boxes", boxes, "must be an integer >= 1")
     if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
         raise ArgumentError("rtol", rtol, "must be a number in (0, 1)")
+    if domain is not None and domain not in DOMAINS:
+        raise ArgumentError("domain", domain, "must be None (the default: 'limits' where "
+                            "every joint has finite limits, else 'torus'), 'limits' or 'torus'")
 
 
 def _bar(progress, total, desc):
@@ -275,7 +314,7 @@ _PLAN = {"beta": ("M", "lmax", 1.0), "alpha": ("M", "neg_lmin", 0.3),
          "k_g_book": ("Dg", "maxabs", 0.5)}
 
 
-def _scaled_alpha(polys, q, budget, rtol, client) -> tuple[float, B.BoundResult | None]:
+def _scaled_alpha(polys, q, budget, rtol, client, box=None) -> tuple[float, B.BoundResult | None]:
     """A rigorous lower bound of alpha through ``S = D^-1/2 M D^-1/2``, ``D`` the mean
     diagonal of M over the torus: ``M = D^1/2 S D^1/2 >= lambda_min(S) min(D) I``. The
     scaling keeps the light wrist links from being swamped by the remainders of the heavy
@@ -295,11 +334,14 @@ def _scaled_alpha(polys, q, budget, rtol, client) -> tuple[float, B.BoundResult 
     w = 1.0 / np.sqrt(diag)
     PS = PM.map(lambda A: A * w[:, None] * w[None, :], (n, n), gain=float(w.max() ** 2))
     lower = -float(np.linalg.eigvalsh(PS(q))[:, 0].min())
-    res = B.branch_and_bound(PS, "neg_lmin", lower, rtol=rtol, budget=budget, client=client)
+    res = B.branch_and_bound(PS, "neg_lmin", lower, rtol=rtol, budget=budget, client=client,
+                             box=box)
     return -res.bound * float(diag.min()), res
 
 
-def _bounds(robot, est, boxes, rtol, client, progress, q) -> tuple[dict, dict]:
+def _bounds(robot, est, boxes, rtol, client, progress, q, dom=None) -> tuple[dict, dict]:
+    """The rigorous bounds of every constant over ``dom`` (None: the torus)."""
+    dom = _domain(robot, "torus") if dom is None else dom
     polys = _models(robot)
     n = robot.n
     out, info = {}, {}
@@ -308,14 +350,22 @@ def _bounds(robot, est, boxes, rtol, client, progress, q) -> tuple[dict, dict]:
         factor = float(n ** _BOOK[key][1]) if key in _BOOK else 1.0
         lower = -est[key] if key == "alpha" else est[key]
         res = B.branch_and_bound(polys[src], fname, lower, factor=factor, rtol=rtol,
-                                 budget=max(1, int(boxes * weight)), client=client)
+                                 budget=max(1, int(boxes * weight)), client=client,
+                                 box=(dom.lo, dom.hi))
         out[key] = -res.bound if key == "alpha" else res.bound
         info[key] = res
         bar is not None and bar.update(1)
-    a_s, res = _scaled_alpha(polys, q, max(1, int(0.3 * boxes)), rtol, client)
+    a_s, res = _scaled_alpha(polys, q, max(1, int(0.3 * boxes)), rtol, client,
+                             (dom.lo, dom.hi))
     if res is not None:
         info["alpha_scaled"] = res
         out["alpha"] = max(out["alpha"], a_s)
+    # M's expansion is symmetric to within its margin: sum_k ||A_k - A_k^T||_F + its pad
+    # bounds max_q ||M(q) - M(q)^T||_F, a proof of the symmetry of the model
+    PM = polys["M"]
+    A = PM.coef.reshape((-1, n, n))
+    out["symmetry_residual"] = float(np.sqrt((np.abs(A - np.swapaxes(A, 1, 2)) ** 2)
+                                             .sum((1, 2))).sum() + 2 * PM.pad)
     bar is not None and bar.update(1)
     bar is not None and bar.close()
     return out, info
@@ -324,7 +374,8 @@ def _bounds(robot, est, boxes, rtol, client, progress, q) -> tuple[dict, dict]:
 # -- the public function -------------------------------------------------------------------
 def certify(robot, *, samples: int = DEFAULT_SAMPLES, seed: int | None = None,
             method: str = "auto", client=None, boxes: int = DEFAULT_BOXES, rtol: float = 0.01,
-            progress: bool = False, _coriolis=None) -> PropertyReport:
+            progress: bool = False, domain: str | None = None,
+            _coriolis=None) -> PropertyReport:
     """Certify the properties 1 to 6 of SPEC.md section 4 for ``robot``, with their constants.
 
     Args:
@@ -341,6 +392,12 @@ def certify(robot, *, samples: int = DEFAULT_SAMPLES, seed: int | None = None,
             rigorous, only looser, and its gap to the estimate says how much.
         rtol: boxes whose bound is within ``rtol`` (relative) of the estimate are settled.
         progress: show tqdm progress bars (stderr).
+        domain: where the constants are suprema: ``"limits"`` (the joint-limit box) or
+            ``"torus"`` (one turn of every revolute joint; a prismatic joint keeps its
+            limits, which must be finite). None (default): ``"limits"`` where every joint
+            has finite limits, else ``"torus"``. A revolute range of a whole turn or more
+            is the torus in that joint. The samples, the refinement and the boxes of the
+            branch and bound all stay in the domain; the report records it.
 
     Returns:
         A :class:`~kinedyn.properties.PropertyReport`. Its constants (SPEC.md): ``alpha``,
@@ -358,9 +415,9 @@ def certify(robot, *, samples: int = DEFAULT_SAMPLES, seed: int | None = None,
     ...      <= rep[2].bound["beta"])
     True
     """
-    _check(robot, samples, seed, method, client, boxes, rtol)
+    _check(robot, samples, seed, method, client, boxes, rtol, domain)
     t0 = time.perf_counter()
-    dom = _domain(robot)
+    dom = _domain(robot, domain)
     if seed is None:
         seed = int(np.random.SeedSequence().entropy % (2 ** 32))
     rng = np.random.default_rng(seed)
@@ -369,7 +426,8 @@ def certify(robot, *, samples: int = DEFAULT_SAMPLES, seed: int | None = None,
     bnd, info, why = None, {}, ""
     if method != "sampled" and dom.revolute:
         try:
-            bnd, info = _bounds(robot, est, int(boxes), float(rtol), client, progress, pts["q"])
+            bnd, info = _bounds(robot, est, int(boxes), float(rtol), client, progress,
+                                pts["q"], dom)
         except ModelError as exc:  # the model is not the trigonometric polynomial of theory
             if method == "bound":
                 raise
@@ -377,27 +435,37 @@ def certify(robot, *, samples: int = DEFAULT_SAMPLES, seed: int | None = None,
     entries = _entries(robot, dom, vals, est, worst, bnd, info)
     notes = [_domain_note(robot, dom, bnd)] + ([why] if why else [])
     if bnd is not None:
-        notes.append("bounds: branch and bound over boxes of the torus on the exact Fourier "
+        notes.append("bounds: branch and bound over boxes of the domain on the exact Fourier "
                      "expansion of M and g (degree <= 2 and <= 1 per joint), with a Taylor "
                      "remainder; see kinedyn.properties.bounds. Unsettled budgets: " +
                      (", ".join(k for k, r in info.items() if not r.converged) or "none"))
     return PropertyReport(robot.name, robot.n, robot.kind_string, tuple(entries), int(samples),
-                          int(seed), time.perf_counter() - t0, tuple(notes))
+                          int(seed), time.perf_counter() - t0, tuple(notes), dom.name,
+                          tuple((float(a), float(b)) for a, b in zip(dom.lo, dom.hi)))
 
 
 def _domain_note(robot, dom, bnd) -> str:
+    box = ", ".join(f"{j.name} [{a:.4g}, {b:.4g}]" for j, a, b in zip(robot.joints, dom.lo,
+                                                                        dom.hi))
+    if dom.name == "limits":
+        where = ("suprema over the joint-limit box (domain='limits'; " +
+                 ("every revolute range spans a whole turn, so it is the torus; "
+                  if dom.whole_turns else "") + f"sampled uniformly in it): {box}")
+    else:
+        where = ("suprema over the torus of the revolute joints (domain='torus', sampled "
+                 "uniformly on one turn)" +
+                 ("" if robot.all_revolute else f" and the limits of the others: {box}"))
     if dom.revolute:
-        return ("suprema over the torus of the revolute joints (sampled uniformly on "
-                "[-pi, pi)); " + ("rigorous bounds computed" if bnd is not None else
-                                  "no rigorous bounds"))
+        return where + "; " + ("rigorous bounds over the same box" if bnd is not None
+                               else "no rigorous bounds")
     pris = [j.name for j in robot.joints if not j.is_revolute]
-    return (f"prismatic joints {', '.join(pris)}: alpha, beta, k_M, k_c, k and k_g are suprema "
-            "over the limit box only (SPEC.md: for k_c, k, k_g the constants exist on the "
-            "whole joint space for revolute joints only); estimates sampled in the box, no "
+    return (f"{where}; prismatic joints {', '.join(pris)}: alpha, beta, k_M, k_c, k and k_g "
+            "are suprema over the limit box only (SPEC.md: for k_c, k, k_g the constants "
+            "exist on the whole joint space for revolute joints only); estimates sampled, no "
             "rigorous bounds")
 
 
-def _definiteness(robot, est, worst, a_b) -> tuple[bool, str, bool, str]:
+def _definiteness(robot, est, worst, a_b, where="torus") -> tuple[bool, str, bool, str]:
     """``(symmetric, why M is not positive definite or "", proven on the torus, the words of
     property 1)``.
 
@@ -413,7 +481,7 @@ def _definiteness(robot, est, worst, a_b) -> tuple[bool, str, bool, str]:
     if not symmetric:
         words.append(f"M is not symmetric: max |M - M^T| = {est['symmetry_residual']:.3g}")
     if a_b is not None and a_b > 0:
-        words.append(f"lambda_min(M) >= {a_b:.3g} > 0 on the whole torus (rigorous)")
+        words.append(f"lambda_min(M) >= {a_b:.3g} > 0 on the whole {where} (rigorous)")
         if alpha < a_b - 1e-9 * abs(alpha):
             words.append(f"but a sampled lambda_min(M) = {alpha:.3g} is below that bound: the "
                          "two routes disagree (a bug)")
@@ -452,15 +520,24 @@ def _entries(robot, dom, vals, est, worst, bnd, info) -> list[PropertyEntry]:
                 return False
         return True
 
-    box = "" if dom.revolute else " (on the limit box)"
+    box = "" if dom.whole_turns and dom.revolute else " (on the limit box)"
     a_b = None if bnd is None else bnd["alpha"]
-    symmetric, singular, pd_proven, note1 = _definiteness(robot, est, worst, a_b)
+    where = "joint-limit box" if dom.name == "limits" and not dom.whole_turns else "torus"
+    symmetric, singular, pd_proven, note1 = _definiteness(robot, est, worst, a_b, where)
+    def verdict(ok, proved) -> str:
+        return "unproved" if not ok else ("proved" if proved else "sampled")
+
+    finite = lambda *keys: bnd is not None and all(  # noqa: E731
+        bnd.get(k) is not None and np.isfinite(bnd[k]) for k in keys)
+    sym_b = None if bnd is None else bnd.get("symmetry_residual")
+    sym_proved = sym_b is not None and sym_b <= 1e-12 * max(1.0, est["beta"])
+    ok1 = bool(symmetric and not singular and consistent("alpha"))
     e1 = PropertyEntry(
         1, "M symmetric positive definite",
-        bool(symmetric and not singular and consistent("alpha")),
+        verdict(ok1, pd_proven and sym_proved),
         "bound" if pd_proven else "sampled",
         {"min_eigenvalue": est["alpha"], "symmetry_residual": est["symmetry_residual"]},
-        None if bnd is None else {"min_eigenvalue": a_b},
+        None if bnd is None else {"min_eigenvalue": a_b, "symmetry_residual": sym_b},
         {"min_eigenvalue": worst["alpha"], "symmetry_residual": worst["symmetry_residual"]},
         note1)
     keys2 = ("alpha", "beta", "k_M", "beta_book", "k_M_book")
@@ -476,7 +553,8 @@ def _entries(robot, dom, vals, est, worst, bnd, info) -> list[PropertyEntry]:
         note2 = f"alpha: not available: {gone['alpha']}; {note2}"
     e2 = PropertyEntry(
         2, "alpha I <= M <= beta I, M Lipschitz (k_M)" + box,
-        bool(not singular and est["alpha"] <= est["beta"] < np.inf and consistent(*keys2)),
+        verdict(not singular and est["alpha"] <= est["beta"] < np.inf and consistent(*keys2),
+                pd_proven and finite("beta", "k_M")),
         "bound" if pd_proven else "sampled", est2, bnd2, pickw(*keys2), note2,
         unavailable=gone)
     if "skew_residual" in est:
@@ -486,28 +564,30 @@ def _entries(robot, dom, vals, est, worst, bnd, info) -> list[PropertyEntry]:
                  f"(mass_matrix_dot); round-off level is 1e-9 x {max(1.0, scale):.3g}")
     else:
         ok3, note3 = False, "not checked"
-    e3 = PropertyEntry(3, "Mdot - 2C skew-symmetric", bool(ok3), "sampled",
+    e3 = PropertyEntry(3, "Mdot - 2C skew-symmetric", verdict(ok3, False), "sampled",
                        pick("skew_residual"), None, pickw("skew_residual"), note3)
     keys4 = ("k_c", "k_c_book")
     e4 = PropertyEntry(4, "||C(q, x) y|| <= k_c ||x|| ||y||" + box,
-                       bool(np.isfinite(est["k_c"]) and consistent(*keys4)),
+                       verdict(np.isfinite(est["k_c"]) and consistent(*keys4), finite("k_c")),
                        "bound" if bnd is not None else "sampled", pick(*keys4), pickb(*keys4),
                        pickw(*keys4),
                        "k_c = sup_q sup_|x|=1 ||C(q, x)||_2 (Christoffel C); k_c_book = "
                        "n^2 max|C_kij| over the Christoffel symbols")
     keys5 = ("k", "k_g", "k_g_book")
     e5 = PropertyEntry(5, "||g(q)|| <= k, g Lipschitz (k_g)" + box,
-                       bool(np.isfinite(est["k"]) and consistent(*keys5)),
+                       verdict(np.isfinite(est["k"]) and consistent(*keys5),
+                               finite("k", "k_g")),
                        "bound" if bnd is not None else "sampled", pick(*keys5), pickb(*keys5),
                        pickw(*keys5), "k_g = sup_q ||dg/dq||_2; k_g_book = n max|dg_i/dq_j|")
     if "regressor_residual" in est:
         scale = float(np.max(vals["regressor_scale"]))
         e6 = PropertyEntry(6, "M qdd + C qd + g = Y(q, qd, qdd) theta",
-                           bool(est["regressor_residual"] <= 1e-9 * max(1.0, scale)), "sampled",
+                           verdict(est["regressor_residual"] <= 1e-9 * max(1.0, scale), False),
+                           "sampled",
                            pick("regressor_residual"), None, pickw("regressor_residual"),
                            f"max |Y theta - rnea| over the samples (|tau| up to {scale:.3g})")
     else:
-        e6 = PropertyEntry(6, "M qdd + C qd + g = Y(q, qd, qdd) theta", False, "sampled", {},
+        e6 = PropertyEntry(6, "M qdd + C qd + g = Y(q, qd, qdd) theta", "unproved", "sampled", {},
                            None, {}, "not yet checked: kinedyn.dynamics.regressor is not "
                            "available", checked=False)
     return [e1, e2, e3, e4, e5, e6]
