@@ -4,7 +4,8 @@ from __future__ import annotations
 import sympy as sp
 from sympy.printing.latex import LatexPrinter
 
-__all__ = ["latex_lines", "CourseMatrix", "course_matrix", "symbol_names"]
+__all__ = ["latex_lines", "CourseMatrix", "course_matrix", "CourseArray", "course_array",
+           "symbol_names"]
 
 # Matrices up to this size print as bmatrix; bigger ones entry by entry.
 _MATRIX_MAX_N = 3
@@ -45,13 +46,17 @@ class CourseMatrix(sp.ImmutableDenseMatrix):
     print with sympy's names."""
 
     def _latex(self, printer):  # sympy's printers call ``expr._latex(printer)`` first
-        names = self.__dict__.get("_kd_names")
-        if not names:
-            return printer._print_MatrixBase(self)
-        keep = {k: v for k, v in printer._settings.items() if k in LatexPrinter._default_settings}
-        mine = LatexPrinter({**keep, "symbol_names": {**(keep.get("symbol_names") or {}),
-                                                      **names}})
-        return mine._print_MatrixBase(self)
+        return _course_printer(self, printer)._print_MatrixBase(self)
+
+
+def _course_printer(obj, printer) -> LatexPrinter:
+    """``printer``, or one with its settings that also writes ``obj``'s course names."""
+    names = obj.__dict__.get("_kd_names")
+    if not names:
+        return printer
+    keep = {k: v for k, v in printer._settings.items() if k in LatexPrinter._default_settings}
+    return LatexPrinter({**keep, "symbol_names": {**(keep.get("symbol_names") or {}),
+                                                  **names}})
 
 
 def course_matrix(A, names: dict):
@@ -59,6 +64,24 @@ def course_matrix(A, names: dict):
     if A is None:
         return None
     out = CourseMatrix(*A.shape, list(A))
+    out._kd_names = names
+    return out
+
+
+class CourseArray(sp.ImmutableDenseNDimArray):
+    """An immutable sympy N-dimensional array (:attr:`SymbolicDynamics.christoffel`) that
+    prints in LaTeX with the course's symbols, like :class:`CourseMatrix`; otherwise a plain
+    ``sympy.ImmutableDenseNDimArray`` (equal to one with the same entries). Its slices and
+    arrays computed from it print with sympy's names."""
+
+    def _latex(self, printer):
+        return _course_printer(self, printer)._print_NDimArray(self)
+
+
+def course_array(entries, shape, names: dict) -> CourseArray:
+    """``entries`` (flat, row-major) as a :class:`CourseArray` of ``shape`` printing its
+    symbols as ``names``."""
+    out = CourseArray(list(entries), tuple(shape))
     out._kd_names = names
     return out
 

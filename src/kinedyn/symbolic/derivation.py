@@ -31,7 +31,7 @@ from kinedyn.models import load
 from kinedyn.symbolic import _engine
 from kinedyn.symbolic._convert import Converter
 from kinedyn.symbolic._cse import build_cse, normalize_which
-from kinedyn.symbolic._latex import course_matrix, latex_lines, symbol_names
+from kinedyn.symbolic._latex import course_array, course_matrix, latex_lines, symbol_names
 from kinedyn.symbolic._simplify import BOUNDED_OPS, READABLE_OPS, SMALL_CHAIN_OPS, textbook
 from kinedyn.symbolic.numeric import build_numeric
 
@@ -77,6 +77,8 @@ class SymbolicDynamics:
             symbols, so ``sympy.Symbol("q1")`` is ``q[0]``).
         parameters: the robot's own symbols (sorted by name; empty for a numeric robot).
         M: ``(n, n)`` sympy matrix; C: ``(n, n)`` Christoffel matrix; g: ``(n, 1)``.
+        christoffel: ``(n, n, n)`` Christoffel symbols ``c_ijk``, ``C_kj = Σ_i c_ijk q̇_i``
+            (a property, computed on first access).
         K, P, L: kinetic and potential energy, Lagrangian ``K - P``.
         simplified: whether the textbook simplification ran (see :func:`derive`).
         timings: seconds spent per phase (``"derivation"``, ``"conversion"``,
@@ -130,6 +132,34 @@ class SymbolicDynamics:
             Kl.append(tidy(cv(se.expand(kt + kr))))
         P_link = [tidy(cv(x)) for x in ch.P_link]
         return DerivationSteps(p_c, Jv, v_c, Jw, w, Kt, Kr, Kl, P_link)
+
+    @cached_property
+    def christoffel(self) -> sp.ImmutableDenseNDimArray:
+        """The Christoffel symbols of M, ``(n, n, n)`` indexed ``[i, j, k]`` (computed on
+        first access, then cached).
+
+        ``c_ijk = ½ (∂M_kj/∂q_i + ∂M_ki/∂q_j - ∂M_ij/∂q_k)``, SPEC.md's convention, in which
+        ``C_kj = Σ_i c_ijk q̇_i`` is :attr:`C` (so ``c[i, j, k]`` is the coefficient of
+        ``q̇_i`` in ``C[k, j]``), and ``c_ijk = c_jik``. Functions of q and the parameters
+        only, in the normal form of M and simplified like C. A
+        ``sympy.ImmutableDenseNDimArray`` whose LaTeX (sympy's ``latex()``, Jupyter) uses the
+        symbols of :meth:`latex` (``\\ell_{c1}``).
+
+        >>> import kinedyn as kd
+        >>> dyn = kd.symbolic.derive(kd.models.planar2r(symbolic=True))
+        >>> dyn.christoffel[0, 1, 0]   # c_121 = -h, in SPEC.md's h = m2 l1 lc2 sin q2
+        -l1*lc2*m2*sin(q2)
+        """
+        ch, cv, tidy, n = self._chain, self._convert, self._tidy, self.n
+        dM, red = ch.dM, ch.reduce
+        # dM[l][a][b] = dM_ab/dq_l; the symbols are symmetric in (i, j): compute i <= j.
+        idx = [(i, j, k) for i in range(n) for j in range(i, n) for k in range(n)]
+        raw = _engine.prune([red((dM[i][k][j] + dM[j][k][i] - dM[k][i][j]) / 2)
+                             for i, j, k in idx])
+        half = {key: tidy(cv(e), se.count_ops(e)) for key, e in zip(idx, raw)}
+        flat = [half[(min(i, j), max(i, j), k)] for i in range(n) for j in range(n)
+                for k in range(n)]
+        return course_array(flat, (n, n, n), symbol_names(self))
 
     def count_ops(self) -> dict:
         """Expression sizes (sympy ``count_ops``) of M, C, g, K and P."""
