@@ -64,9 +64,10 @@ def planar2r(l1: float = 1.0, l2: float = 1.0, lc1: float = 0.5, lc2: float = 0.
 
 
 @parameters_of("planar3r", {k: "positive" for k in ("l1", "l2", "l3", "m1", "m2", "m3")}
-               | {"g0": "nonnegative"})
+               | {"g0": "nonnegative", "symbolic": "flag"}, symbolic_flag="symbolic")
 def planar3r(l1: float = 1.0, l2: float = 1.0, l3: float = 0.5, m1: float = 1.0,
-             m2: float = 1.0, m3: float = 0.5, g0: float = 9.81) -> Robot:
+             m2: float = 1.0, m3: float = 0.5, g0: float = 9.81, *,
+             symbolic: bool = False) -> Robot:
     """A planar three-link arm in a vertical plane, gravity along -y, uniform rods.
 
     Link lengths ``l1, l2, l3`` [m] and masses ``m1, m2, m3`` [kg], each link a uniform rod
@@ -78,13 +79,30 @@ def planar3r(l1: float = 1.0, l2: float = 1.0, l3: float = 0.5, m1: float = 1.0,
     Frames: base frame DH frame 0 at joint 1, tip frame ``"tool"`` DH frame 3 at the end of
     link 3. Every parameter is a keyword, lengths and masses > 0. Named configurations:
     ``zero`` and ``ready`` (elbow up, ``(0, pi/2, -pi/2)``).
+
+    With ``symbolic=True``, the general arm of :func:`planar2r`'s kind in sympy symbols
+    named like its: ``l1 l2 l3`` (lengths), ``lc1 lc2 lc3`` (centres of mass from each
+    joint along its link), ``m1 m2 m3``, ``I1 I2 I3`` (inertias about the axis out of the
+    plane through each centre of mass) and ``g0``; the numeric arm is the case
+    ``lc_i = l_i / 2``, ``I_i = m_i l_i^2 / 12`` (so :func:`kinedyn.models.parameters`
+    gives numbers for ``l``, ``m`` and ``g0`` only).
     """
+    if symbolic:
+        import sympy as sp
+
+        l1, l2, l3, lc1, lc2, lc3, m1, m2, m3, I1, I2, I3, g0 = sp.symbols(
+            "l1 l2 l3 lc1 lc2 lc3 m1 m2 m3 I1 I2 I3 g0")
+        links = ((l1, lc1, m1, I1), (l2, lc2, m2, I2), (l3, lc3, m3, I3))
+        lib = lambda rows: np.array(rows, dtype=object)  # noqa: E731
+    else:
+        links = tuple((l, l / 2, m, m * l * l / 12.0) for l, m in ((l1, m1), (l2, m2), (l3, m3)))
+        lib = np.array
     rows = [
-        DHRow(a=l, name=f"q{i + 1}", link_name=f"link{i + 1}", mass=m, com=(-l / 2, 0, 0),
-              inertia=_rod(np.array, m * l * l / 12.0))
-        for i, (l, m) in enumerate(((l1, m1), (l2, m2), (l3, m3)))
+        DHRow(a=l, name=f"q{i + 1}", link_name=f"link{i + 1}", mass=m, com=lib([lc - l, 0, 0]),
+              inertia=_rod(lib, I))
+        for i, (l, lc, m, I) in enumerate(links)
     ]
-    return robot_from_dh(rows, name="planar3r", gravity=(0.0, -g0, 0.0),
+    return robot_from_dh(rows, name="planar3r", gravity=lib([0, -g0, 0]),
                          source="Siciliano et al. (2009), sec. 2.9.1; uniform rods",
                          notes="Base frame: DH frame 0 at joint 1; tip: DH frame 3 at the end "
                                "of link 3. Gravity along -y.",
