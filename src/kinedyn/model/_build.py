@@ -210,7 +210,22 @@ def check_inertia(link: str, mass: float, I_c: np.ndarray, rtol: float = 1e-9, *
                          f"(principal moments {moments.tolist()}){tail}", link, I_c)
     if moments[0] + moments[1] < moments[2] - tol:
         raise ModelError(f"{name}: principal moments {moments.tolist()} violate the triangle "
-                         f"inequality I1 + I2 >= I3, so no rigid body has them{tail}", link, I_c)
+                         f"inequality I1 + I2 >= I3, so no rigid body has them"
+                         f"{_planar_hint(I_c, tol)}{tail}", link, I_c)
+
+
+def _planar_hint(I_c: np.ndarray, tol: float) -> str:
+    """The way out for a planar arm's textbook inertia, ``diag(0, 0, I)``: when z is a
+    principal axis whose moment alone breaks the triangle inequality, the thin plate
+    ``diag(I/2, I/2, I)`` is a rigid body with the same planar dynamics (joints along z
+    feel Izz only)."""
+    Izz = float(I_c[2, 2])
+    if abs(I_c[0, 2]) > tol or abs(I_c[1, 2]) > tol or not Izz > I_c[0, 0] + I_c[1, 1] + tol:
+        return ""
+    return (f"; for a link of a planar arm (joints all along z, which feel Izz only), the "
+            f"textbook diag(0, 0, I) is not a 3-D body but diag(I/2, I/2, I) = "
+            f"diag({Izz / 2:.6g}, {Izz / 2:.6g}, {Izz:.6g}) is (a thin plate in the plane) "
+            f"and gives the same planar dynamics")
 
 
 @dataclass(frozen=True)
