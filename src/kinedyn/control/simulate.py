@@ -30,13 +30,24 @@ from typing import Any
 
 import numpy as np
 
+from kinedyn.control._kernels import (
+    CLAMP_AT_LIMITS,
+    IGNORE_LIMITS,
+    NONE,
+    RK4,
+    SEMI_IMPLICIT_EULER,
+    SLOTINE_LI,
+    STOP_AT_LIMITS,
+)
 from kinedyn.errors import ArgumentError, KinedynError, ModelError, ShapeError
 
 __all__ = ["simulate", "SimulationResult", "StepSizeWarning", "check_result_size"]
 
-FIXED = {"rk4": 0, "semi-implicit-euler": 1}
+FIXED = {"rk4": RK4, "semi-implicit-euler": SEMI_IMPLICIT_EULER}
 ADAPTIVE = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 LIMITS = ("ignore", "stop", "clamp")
+# The compiled loop's code of each limit mode.
+LIMIT_CODES = {"ignore": IGNORE_LIMITS, "stop": STOP_AT_LIMITS, "clamp": CLAMP_AT_LIMITS}
 # |h lambda| up to which a fixed step keeps the fastest mode lambda of a linear system
 # from growing: RK4's region reaches 2.785 on the negative real axis and 2.828 on the
 # imaginary one; semi-implicit Euler keeps an undamped oscillator for h omega < 2 (and a
@@ -89,6 +100,9 @@ class SimulationResult:
             samples after it are NaN.
         codegen: whether the run used code generated for this robot and law (see
             ``simulate``'s ``codegen``; False on the generic and the Python paths).
+        reference: the built-in controller's reference, a :mod:`kinedyn.trajectory`
+            object (a set point is ``trajectory.constant``): what ``kinedyn.plot`` draws
+            dashed, and the tracking error ``reference.q(t) - q``; None without one.
     """
 
     t: np.ndarray
@@ -105,9 +119,52 @@ class SimulationResult:
     method: str = ""
     stop_time: Any = field(default=np.nan)
     codegen: bool = False
+    reference: Any = field(default=None, repr=False, compare=False)
 
     def __bool__(self) -> bool:
         return bool(np.all(self.success))
+
+    def _summary(self):
+        """``(title, rows)`` of the printouts: shapes and end values, not whole arrays."""
+        from kinedyn import _summary as s
+
+        ok = np.asarray(self.success, dtype=bool)
+        T, n = self.t.size, self.q.shape[-1]
+        runs = f"{ok.size} runs, {int(ok.sum())} succeeded" if self.q.ndim == 3 else (
+            "success" if ok.all() else "failed")
+        loop = ", generated code" if self.codegen else ""
+        title = (f"SimulationResult ({runs}): {self.method or 'simulation'}{loop}, {T} samples, "
+                 f"t = {self.t[0]:.4g} .. {self.t[-1]:.4g} s, {n} joints")
+        msg = self.message if isinstance(self.message, str) else np.ravel(self.message)[0]
+        rows = [("message", msg)]
+        if self.q.ndim == 2:
+            rows += [("q(end)", s.vec(self.q[-1])), ("qd(end)", s.vec(self.qd[-1])),
+                     ("energy", s.span(self.energy, "J"))]
+            if self.V is not None:
+                rows.append(("V", s.span(self.V)))
+            if np.isfinite(self.stop_time):
+                rows.append(("stopped at", f"{float(self.stop_time):.6g} s"))
+        rows.append(("arrays", f"t {s.shape(self.t)}; q, qd, qdd, tau {s.shape(self.q)}; "
+                     f"energy{', V, Vdot' if self.V is not None else ''} "
+                     f"{s.shape(self.energy)}"
+                     + (f"; theta_hat {s.shape(self.theta_hat)}"
+                        if self.theta_hat is not None else "")))
+        if self.reference is not None:
+            c = getattr(self.reference, "coeffs", None)
+            point = c is not None and not np.any(np.asarray(c)[..., 1:])
+            rows.append(("reference", f"set point {s.vec(self.reference.q(self.t[0]))}"
+                         if point else repr(self.reference)))
+        return title, rows
+
+    def __repr__(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.text(*self._summary())
+
+    def _repr_html_(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.table(*self._summary())
 
 
 def _times(t) -> np.ndarray:
@@ -122,7 +179,7 @@ def _times(t) -> np.ndarray:
 
 
 def _robots(robot):
-    from kinedyn.compiled import compiled
+    from kinedyn.compiled import C_KIND, compiled
     from kinedyn.model import Robot
 
     if isinstance(robot, Robot):
@@ -133,7 +190,7 @@ def _robots(robot):
     first = compiled(robots[0]).J
     for r in robots[1:]:
         J = compiled(r).J
-        if J.shape != first.shape or np.any(J[:, 18] != first[:, 18]):
+        if J.shape != first.shape or np.any(J[:, C_KIND] != first[:, C_KIND]):
             raise ModelError(f"robot {r.name!r}: a batch of robots needs one structure "
                              f"(same joints and kinds) as {robots[0].name!r}", r.name)
     return robots, True
@@ -303,9 +360,9 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
         stability = _check_step(robots, stacked, controller, tau_fn, tau_ff, t, Q0, QD0,
                                 int(substeps), method, friction, armature)
     if fast:
-        return _compiled_run(robots, Q0, QD0, t, controller, tau_ff, FIXED[method],
-                             int(substeps), friction, armature, joint_limits, progress,
-                             batch, method, codegen, stability)
+        return _referenced(controller, _compiled_run(
+            robots, Q0, QD0, t, controller, tau_ff, FIXED[method], int(substeps), friction,
+            armature, joint_limits, progress, batch, method, codegen, stability))
     runs, interrupted = [], False
     # a batch's bar counts the runs; one run's, its samples or its simulated time
     bar = _bar(progress, B, f"simulate ({method}, {B} runs)", "run") if B > 1 else None
@@ -323,9 +380,16 @@ def simulate(robot, q0, qd0, t, controller=None, tau=None, *, method: str = "RK4
             bar.update(1)
     if bar is not None:
         bar.close()
-    if not batch:
-        return runs[0]
-    return _stack(runs, t, method)
+    return _referenced(controller, runs[0] if not batch else _stack(runs, t, method))
+
+
+def _referenced(controller, res: SimulationResult) -> SimulationResult:
+    """``res`` with its built-in controller's reference (the plots draw it)."""
+    from kinedyn.control.controllers import Controller
+
+    if isinstance(controller, Controller):
+        res.reference = controller.reference
+    return res
 
 
 def _tol(x, name):
@@ -341,7 +405,7 @@ def _is_builtin(controller, tau_fn) -> bool:
 
     return tau_fn is None and (controller is None or (
         isinstance(controller, Controller) and controller.code is not None
-        and (controller.nz == 0 or controller.code == 5)))
+        and (controller.nz == 0 or controller.code == SLOTINE_LI)))
 
 
 def _gib(nbytes: float) -> str:
@@ -597,6 +661,7 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
                   joint_limits, progress, batch, method, codegen=False, stability=None):
     from kinedyn._call import parallel_rows
     from kinedyn.compiled import compiled
+    from kinedyn.dynamics._kernels import ARMATURE, FRICTION
     from kinedyn.trajectory import constant
 
     n = robots[0].n
@@ -607,7 +672,7 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
     Gs = np.stack([compiled(r).G for r in robots])
     Js.setflags(write=False)
     Gs.setflags(write=False)
-    flags = (1 if armature else 0) | (2 if friction else 0)
+    flags = (ARMATURE if armature else 0) | (FRICTION if friction else 0)
     model = robots[0] if controller is None else controller.robot
     Jc, Gc = compiled(model).J, compiled(model).G
     if controller is None:
@@ -648,7 +713,7 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
         return c(K.diagonal()[None, :]) if np.array_equal(K, np.diag(K.diagonal())) else c(K)
 
     args = (gain(Kp), gain(Kd), c(P), float(v0), c(Gam), c(theta), ro(ref.breaks), ro(ref.coeffs),
-            c(tau_ff), c(tmax), c(lower), c(upper), LIMITS.index(joint_limits))
+            c(tau_ff), c(tmax), c(lower), c(upper), LIMIT_CODES[joint_limits])
     tc = c(t)
     from kinedyn.control import _codegen
 
@@ -688,9 +753,9 @@ def _compiled_run(robots, Q0, QD0, t, controller, tau_ff, meth, nsub, friction, 
         running = status == 0
         status[running] = INTERRUPTED
         t_stop[running] = t[done - 1]
-    has_v = ctrl != 0
+    has_v = ctrl != NONE
     h, rho = stability if stability is not None else (float(np.max(np.diff(t))) / nsub, np.nan)
-    if ctrl == 0 or controller is None:
+    if ctrl == NONE or controller is None:
         torque = _torque_fn(None, None, tau_ff)
     else:
         torque = _torque_fn(controller, None, tau_ff)
@@ -742,13 +807,13 @@ def _message(robot, status, t_stop, q, note="", t_end=np.nan) -> str:
 
 
 def _bar(progress, total, desc: str, unit: str):
-    """A tqdm bar on stderr: at once for ``progress=True``, after ``PROGRESS_DELAY`` s of
-    wall time for None (only a long run shows one), none for False."""
-    if progress is False:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:
+    """A tqdm bar on stderr (in Jupyter its notebook bar, where ipywidgets draws one): at
+    once for ``progress=True``, after ``PROGRESS_DELAY`` s of wall time for None (only a
+    long run shows one), none for False."""
+    from kinedyn._progress import tqdm_class
+
+    tqdm = None if progress is False else tqdm_class()
+    if tqdm is None:
         return None
     import sys
 

@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 
 from kinedyn._call import entry, parallel_rows
-from kinedyn._validate import joint_array, not_finite, pose_target_error
+from kinedyn._validate import RIGID_TOL, joint_array, not_finite, pose_target_error
 from kinedyn.compiled import compiled
 from kinedyn.errors import ArgumentError, JointLimitError, ShapeError, UnreachableError
 from kinedyn.kinematics import _ik_analytic_kernels as K
@@ -63,10 +63,9 @@ from kinedyn.spatial import pose_inverse
 
 __all__ = ["ik_analytic", "AnalyticIKResult"]
 
-RIGID_TOL = 1e-6      # how far from orthonormal a target rotation may be [-] (as kd.ik)
 ACCEPT_TOL = K.ACCEPT_TOL
 SINGULAR_TOL = K.SINGULAR_TOL
-TURN = 2.0 * np.pi
+TURN = K.TURN
 # Rows per thread of a batch at least: a six-axis target takes a few us (a planar one ~1 us),
 # handing a slice to the thread pool ~20 us.
 MIN_ROWS = 32
@@ -118,6 +117,44 @@ class AnalyticIKResult:
 
     def __len__(self) -> int:
         return int(self.q.shape[-2])
+
+    def _summary(self):
+        """``(title, rows)`` of the printouts: the solutions, not the padded arrays."""
+        from kinedyn import _summary as s
+
+        n = self.q.shape[-1]
+        if self.q.ndim > 2:  # a batch of targets
+            counts = np.asarray(self.count)
+            title = (f"AnalyticIKResult: {counts.size} targets {self.q.shape[:-2]}, "
+                     f"{int(counts.min())} to {int(counts.max())} solutions each, {n} joints")
+            rows = [("unreachable", f"{int(np.sum(counts == 0))} of {counts.size} targets"),
+                    ("arrays", f"q {s.shape(self.q)}; singular, valid "
+                     f"{s.shape(self.valid)}; count, distance {s.shape(self.count)}")]
+        else:
+            k = int(self.count)
+            sing = int(np.sum(self.singular[self.valid]))
+            title = (f"AnalyticIKResult: {k} solution{'s' if k != 1 else ''}"
+                     + (f" ({sing} singular)" if sing else "") + f", {n} joints")
+            rows = [(f"q[{r}]" + (" singular" if self.singular[r] else ""), s.vec(self.q[r]))
+                    for r in range(self.q.shape[0]) if self.valid[r]]
+            if k == 0:
+                rows.append(("distance", f"{float(self.distance):.4g} m"))
+        if np.any(self.multi_turn):
+            rows.append(("multi_turn", ", ".join(f"q{j + 1}" for j in
+                                                 np.flatnonzero(self.multi_turn))))
+        if self.q.ndim == 2:
+            rows.append(("message", self.message))
+        return title, rows
+
+    def __repr__(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.text(*self._summary())
+
+    def _repr_html_(self) -> str:
+        from kinedyn import _summary
+
+        return _summary.table(*self._summary())
 
 
 def _setup(robot) -> dict:

@@ -31,7 +31,7 @@ import dataclasses
 import html
 import os
 import types
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
@@ -42,10 +42,11 @@ from kinedyn.model._build import (JOINT_KINDS, DHRow, check_inertia, combine_bod
                                   frozen_pose, is_symbolic, to_real)
 from kinedyn.model.dh import dh_chain
 from kinedyn.model.parts import Joint, Link, _rebuild, _reduce_by_fields  # noqa: F401
+from kinedyn.model.screws import screws_chain
 from kinedyn.model.urdf import urdf_chain
 
 __all__ = ["Joint", "Link", "Robot", "JOINT_KINDS", "check_inertia", "robot_from_dh",
-           "robot_from_urdf"]
+           "robot_from_urdf", "robot_from_screws"]
 
 # kept under their old names: other packages of kinedyn import them from here
 _is_symbolic = is_symbolic
@@ -164,8 +165,9 @@ class Robot:
 
     @property
     def kind_string(self) -> str:
-        """The joint kinds as letters, base to tip: ``"RRPR"`` for a SCARA."""
-        return "".join("R" if j.kind == "revolute" else "P" for j in self.joints)
+        """The joint kinds as letters, base to tip: ``"RRPR"`` for a SCARA, ``H`` for a
+        helical joint."""
+        return "".join({"revolute": "R", "helical": "H"}.get(j.kind, "P") for j in self.joints)
 
     @property
     def is_symbolic(self) -> bool:
@@ -341,7 +343,9 @@ class Robot:
                 geo = [_num(j.dh[0]), _angle(j.dh[1]), _num(j.dh[2]), _angle(j.dh[3])]
             else:
                 geo = [_vec(j.origin[:3, 3]), _vec(_rpy(j.origin)), _vec(j.axis)]
-            rows.append([j.name, j.kind, *geo, lim, l.name, _num(l.mass)])
+            kind = j.kind + (f" {_num(j.pitch)} m/rad" if j.kind == "helical" else "") \
+                + (f" gear {_num(j.gear)}" if j.gear != 1.0 else "")
+            rows.append([j.name, kind, *geo, lim, l.name, _num(l.mass)])
         return head, rows
 
     def __str__(self) -> str:
@@ -382,6 +386,14 @@ class Robot:
     def from_dh(cls, rows: Sequence[Any], convention: str = "standard", **kwargs: Any) -> "Robot":
         """A robot from Denavit-Hartenberg rows; see :func:`robot_from_dh`."""
         return robot_from_dh(rows, convention=convention, **kwargs)
+
+    @classmethod
+    def from_screws(cls, S: ArrayLike, M: ArrayLike, G: ArrayLike | None = None, *,
+                    link_frames: ArrayLike | None = None, frame: str = "space",
+                    **kwargs: Any) -> "Robot":
+        """A robot from a product of exponentials (Modern Robotics); see
+        :func:`robot_from_screws`."""
+        return robot_from_screws(S, M, G, link_frames=link_frames, frame=frame, **kwargs)
 
     @classmethod
     def from_urdf(cls, path_or_xml: Any, base: str | None = None, tip: str | None = None,
@@ -491,12 +503,67 @@ def robot_from_urdf(path_or_xml: str | bytes | os.PathLike, base: str | None = N
     >>> r.n, r.kinds, r.links[0].mass, r.tip_name
     (1, ('revolute',), 2.0, 'arm')
     """
-    fields = urdf_chain(path_or_xml, base, tip)
-    return Robot(**{**fields, "name": name or fields["name"]}, gravity=gravity)
+    chain = urdf_chain(path_or_xml, base, tip)
+    return Robot(**{**chain, "name": name or chain["name"]}, gravity=gravity)
 
 
 # One docstring for both spellings, so help(Robot.from_urdf) is the full text.
 Robot.from_urdf.__func__.__doc__ = robot_from_urdf.__doc__
+
+
+def robot_from_screws(S: ArrayLike, M: ArrayLike, G: ArrayLike | None = None, *,
+                      link_frames: ArrayLike | None = None, frame: str = "space",
+                      name: str = "screws", gravity: ArrayLike = (0.0, 0.0, -9.81),
+                      joint_names: Sequence[str] | None = None,
+                      link_names: Sequence[str] | None = None,
+                      lower: ArrayLike | None = None, upper: ArrayLike | None = None,
+                      gear: ArrayLike | None = None,
+                      source: str = "product of exponentials (screw axes, home pose)",
+                      **kwargs: Any) -> Robot:
+    """A robot from its screw axes and home pose (Modern Robotics' ``Slist``/``Blist``, ``M``,
+    ``Mlist``, ``Glist``).
+
+    ``kd.fk`` of the robot is FKinSpace (FKinBody), and ``kd.jacobian`` is the space Jacobian
+    moved to the tool point with rows ``[v; w]`` (``frame="local"``: the body Jacobian, rows
+    ``[v; w]``); the dynamics are InverseDynamics' with ``gravity`` as ``g``.
+
+    Args:
+        S: ``(6, n)`` screw axes as columns, ``[w; v]`` (angular part first), in the space
+            frame at home (``frame="space"``) or in the tool frame (``frame="body"``). A
+            column with a unit ``w`` is revolute, or helical of pitch ``w . v`` [m/rad]; one
+            with ``w = 0`` and a unit ``v`` is prismatic.
+        M: ``(4, 4)`` home pose of the tool in the space frame.
+        G: ``(n, 6, 6)`` spatial inertias of the links in their ``link_frames`` (Modern
+            Robotics' ``Glist``, rows ``[w; v]``), or None for massless links.
+        link_frames: ``(n, 4, 4)`` home poses of the links' frames in the space frame
+            (``Mlist`` composed: ``M_01``, ``M_01 @ M_12``, ...; ``Mlist``'s last entry
+            belongs to ``M``). Needed with ``G``; by default every link frame is the space
+            frame at home.
+        frame: ``"space"`` or ``"body"``, the frame the columns of ``S`` are given in.
+        name, gravity, source, and further keyword arguments: those of :class:`Robot`.
+        joint_names, link_names: ``n`` names each (default ``joint1``..., ``link1``...).
+        lower, upper: ``(n,)`` joint limits [rad or m] (default unlimited).
+        gear: ``(n,)`` gear ratios ``> 0`` (default 1): column ``i`` of ``S`` is ``gear[i]``
+            times a unit screw, and the joint moves ``gear[i] * q_i`` (``Joint.gear``).
+
+    Raises:
+        ShapeError: ``S``, ``M``, ``G``, ``link_frames``, names or limits of the wrong shape.
+        ModelError: a column of ``S`` that is no unit screw (named by joint and column),
+            a pose that is not rigid, a ``G_i`` that is not a rigid body's spatial inertia.
+        ArgumentError: an unknown ``frame``, or ``G`` without ``link_frames``.
+
+    >>> import numpy as np
+    >>> S = np.array([[0, 0, 1, 4, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, -1, -6, 0, -0.1]]).T
+    >>> M = np.array([[-1, 0, 0, 0], [0, 1, 0, 6], [0, 0, -1, 2], [0, 0, 0, 1]])
+    >>> r = robot_from_screws(S, M)
+    >>> r.kind_string, r.joints[2].pitch
+    ('RPH', 0.1)
+    """
+    chain = screws_chain(S, M, G, link_frames=link_frames, frame=frame,
+                         joint_names=joint_names, link_names=link_names, lower=lower,
+                         upper=upper, gear=gear)
+    kwargs.setdefault("base_name", "space")
+    return Robot(name, **chain, gravity=gravity, source=source, **kwargs)
 
 
 def _exact(v: Any) -> bool:
