@@ -1,5 +1,6 @@
-"""``kinedyn certify MODEL [--samples N] [--seed S] [--sampled] [--json]``: the certificate of
-the properties of SPEC.md section 4, with their constants (estimates and rigorous bounds)."""
+"""``kinedyn certify MODEL [--samples N] [--seed S] [--sampled] [--domain limits|torus]
+[--json]``: the certificate of the properties of SPEC.md section 4, with their constants
+(estimates and rigorous bounds) and whether each is proved, sampled or unproved."""
 from __future__ import annotations
 
 import sys
@@ -16,6 +17,9 @@ def register(sub, model_arg) -> None:
     s.add_argument("--boxes", type=int, default=None,
                    help="branch-and-bound budget of boxes per constant (default 15000)")
     s.add_argument("--sampled", action="store_true", help="estimates only, no rigorous bounds")
+    s.add_argument("--domain", choices=("limits", "torus"), default=None,
+                   help="suprema over the joint-limit box or the torus (default: the limit "
+                   "box where every joint has finite limits, else the torus)")
     s.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     s.set_defaults(fn=run)
 
@@ -35,7 +39,9 @@ def run(args) -> None:
     robot = cli._robot_of(args)
     progress = not args.no_progress and not args.json and sys.stderr.isatty()
     report = certify(robot, samples=samples, seed=args.seed, boxes=boxes,
-                     method="sampled" if args.sampled else "auto", progress=progress)
+                     method="sampled" if args.sampled else "auto", progress=progress,
+                     domain=args.domain)
     cli._emit(args, report.to_dict(), str(report))
+    # (exit 1 when a property is refuted or unchecked; "sampled" and "proved" both pass)
     if not report.holds:
         raise SystemExit(1)
