@@ -37,10 +37,15 @@ def _is_urdf(spec: str) -> bool:
     return spec.endswith((".urdf", ".xml")) or "/" in spec
 
 
-def _robot(spec: str, tip: str | None = None, params: Sequence[str] | None = None
-           ) -> "kd.Robot":
-    """The robot MODEL names: a built-in (with its factory's ``--param NAME=VALUE``) or a
-    URDF file (with ``--tip``)."""
+def _robot_of(args) -> "kd.Robot":
+    """The robot a subcommand's MODEL, ``--tip`` and ``--param`` arguments name: a built-in
+    (with its factory's ``--param NAME=VALUE``) or a URDF file (with ``--tip``).
+
+    The one way every subcommand builds its robot, so that no subcommand can take a model
+    option and drop it: ``args`` must come from a parser given ``model_arg`` (reading the
+    options as attributes, not with defaults, makes a parser without them fail loudly).
+    """
+    spec, tip, params = args.model, args.tip, args.param
     if _is_urdf(spec):
         if params:
             raise CliError(f"--param applies to built-in models only; a URDF's values are "
@@ -56,11 +61,6 @@ def _robot(spec: str, tip: str | None = None, params: Sequence[str] | None = Non
     if tip is not None:
         raise CliError("--tip applies to URDF files only")
     return kd.models.load(spec, **_params(spec, params or ()))
-
-
-def _robot_of(args) -> "kd.Robot":
-    """:func:`_robot` of a subcommand's MODEL, ``--tip`` and ``--param`` arguments."""
-    return _robot(args.model, getattr(args, "tip", None), getattr(args, "param", None))
 
 
 _TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
@@ -363,10 +363,10 @@ def cmd_dynamics(args) -> None:
 
 
 def cmd_derive(args) -> None:
-    if args.model == "planar2r" and not args.numeric and not args.param:
+    if args.model == "planar2r" and not (args.numeric or args.param or args.tip):
         robot = kd.models.planar2r(symbolic=True)
-    else:
-        robot = _robot(args.model, None, args.param)
+    else:  # any model option asks for that robot's numbers (and --tip is checked there)
+        robot = _robot_of(args)
     t0 = time.perf_counter()
     dyn = kd.symbolic.derive(robot, simplify=not args.no_simplify, snap=not args.no_snap)
     dt = time.perf_counter() - t0
@@ -407,13 +407,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print JSON")
     s.set_defaults(fn=cmd_models)
 
-    def model_arg(s):
+    def model_arg(s, json: bool = True, param_help: str = ""):
+        """MODEL and the model options every subcommand that takes a model has (read by
+        :func:`_robot_of`), and ``--json`` unless the subcommand prints no JSON."""
         s.add_argument("model", metavar="MODEL", help="built-in name or URDF path")
         s.add_argument("--tip", help="end-effector link of a URDF (default: end of the chain)")
         s.add_argument("--param", nargs="+", action="extend", metavar="NAME=VALUE",
                        help="a built-in model's factory parameters, e.g. --param l1=0.26 "
-                       "m2=2.05 (see 'kinedyn models')")
-        s.add_argument("--json", action="store_true", help="print JSON (always rad and m)")
+                       f"m2=2.05 (see 'kinedyn models'){param_help}")
+        if json:
+            s.add_argument("--json", action="store_true", help="print JSON (always rad and m)")
 
     s = sub.add_parser("fk", help="forward kinematics: the end-effector pose at q")
     model_arg(s)
@@ -449,7 +452,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(fn=cmd_dynamics)
 
     s = sub.add_parser("derive", help="closed-form M, C, g by Euler-Lagrange")
-    s.add_argument("model", metavar="MODEL", help="built-in name or URDF path")
+    model_arg(s, json=False, param_help="; numbers, not symbols")
     s.add_argument("--latex", action="store_true", help="print a LaTeX fragment")
     s.add_argument("--steps", action="store_true", help="include the intermediate steps")
     s.add_argument("--numeric", action="store_true",
@@ -457,8 +460,6 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-simplify", action="store_true", help="skip simplification")
     s.add_argument("--no-snap", action="store_true",
                    help="keep angles within 1e-6 rad of multiples of pi/12 as given")
-    s.add_argument("--param", nargs="+", action="extend", metavar="NAME=VALUE",
-                   help="a built-in model's factory parameters (numbers, not symbols)")
     s.set_defaults(fn=cmd_derive)
 
     s = sub.add_parser("bench", help="time kinedyn's algorithms here (first call compiles)")

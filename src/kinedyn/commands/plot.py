@@ -18,7 +18,7 @@ def run(args) -> None:
     import kinedyn as kd
     from kinedyn import cli
 
-    robot = cli._robot(args.model, args.tip)
+    robot = cli._robot_of(args)
     q = cli._vector(args.q, robot.n, "--q")
     try:
         from kinedyn import plot

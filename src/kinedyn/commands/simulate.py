@@ -60,7 +60,7 @@ def run(args) -> None:
     from kinedyn import trajectory as tj
     from kinedyn.control import PD, ComputedTorque, PDGravity, PDPlus, simulate
 
-    robot = cli._robot(args.model, args.tip)
+    robot = cli._robot_of(args)
     n = robot.n
     goal = cli._vector(args.to, n, "--to")
     q0 = cli._vector(args.start, n, "--from")
