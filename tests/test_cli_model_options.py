@@ -195,3 +195,42 @@ def test_every_subcommand_builds_the_robot_its_model_options_name(command, optio
                         f"{_same(robot, default)})")
     if check is not None:
         check(_json(out), expected)
+
+
+# -- issue 19, item 15 (the CLI's part) and bad input: one line, status 1, no internal error
+def _one_error_line(capsys, argv) -> str:
+    code = cli.main(argv)
+    out, err = capsys.readouterr()
+    assert code == 1, (argv, out, err)
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert err.startswith("kinedyn: error: ") and "internal error" not in err, err
+    return err
+
+
+@pytest.mark.parametrize("command, option, name, given", [
+    (["plot", "planar2r"], "--out", "arm.bmp", "matplotlib cannot write .bmp files"),
+    (["plot", "planar2r"], "--out", "arm", "no file extension"),  # written to arm.png before
+    (["simulate", "planar2r", "--to", "0.1", "0.2", "--duration", "0.01"], "--plot", "run.bmp",
+     "matplotlib cannot write .bmp files"),
+])
+def test_an_image_format_matplotlib_cannot_write_is_named_before_the_work(
+        command, option, name, given, capsys, tmp_path):
+    path = str(tmp_path / name)
+    err = _one_error_line(capsys, [*command, option, path])
+    assert f"{option} {path!r}: {given}; give one of " in err
+    for ext in (".png", ".pdf", ".svg"):  # the formats matplotlib writes are listed
+        assert ext in err
+    assert list(tmp_path.iterdir()) == []  # nothing written, under any name
+
+
+def test_a_format_whose_writer_fails_is_a_one_line_error(capsys, tmp_path, monkeypatch):
+    # .pgf is a format matplotlib knows, but writing it needs LaTeX: the user's to install.
+    from matplotlib.figure import Figure
+
+    def no_latex(self, *args, **kwargs):
+        raise RuntimeError("'xelatex' not found; install it")
+
+    monkeypatch.setattr(Figure, "savefig", no_latex)
+    path = str(tmp_path / "arm.pgf")
+    err = _one_error_line(capsys, ["plot", "planar2r", "--out", path])
+    assert f"--out {path!r}: matplotlib could not write it: 'xelatex' not found" in err

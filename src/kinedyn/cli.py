@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import pkgutil
 import sys
 import time
@@ -164,6 +165,34 @@ def _by_kind(robot, revolute: str, prismatic: str) -> str:
     if kinds == {"prismatic"}:
         return prismatic
     return f"{revolute} or {prismatic}"
+
+
+def _figure_path(path: str, option: str) -> str:
+    """``path`` when matplotlib writes the format its extension names; else a CliError
+    naming the formats it writes (matplotlib's own ValueError would surface as an internal
+    error after the work is done, and a path with no extension would be written to
+    ``path.png``, not to ``path``)."""
+    try:
+        from matplotlib.backend_bases import FigureCanvasBase
+    except ImportError:
+        raise CliError(f"{option} needs matplotlib: pip install 'kinedyn[plot]'") from None
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    ext = os.path.splitext(path)[1].lstrip(".").lower()
+    if ext not in formats:
+        given = f"matplotlib cannot write .{ext} files" if ext else "no file extension"
+        raise CliError(f"{option} {path!r}: {given}; give one of "
+                       f"{', '.join('.' + f for f in formats)}")
+    return path
+
+
+def _save_figure(fig, path: str, option: str) -> None:
+    """``fig`` written to ``path`` (checked by :func:`_figure_path`); a format whose writer
+    needs a tool that is missing (.pgf needs LaTeX) is the user's to fix, so a one-line
+    error rather than an internal one."""
+    try:
+        fig.savefig(path, dpi=110)
+    except (RuntimeError, ValueError) as exc:
+        raise CliError(f"{option} {path!r}: matplotlib could not write it: {exc}") from None
 
 
 def _warn(message: str) -> None:

@@ -37,7 +37,8 @@ def register(sub, model_arg) -> None:
                    help="run on code generated for this robot and law (2-4x faster steps; "
                    "compiled once per robot and cached, a few seconds the first time)")
     s.add_argument("--plot", metavar="FILE",
-                   help="write a figure (q, tau, V) to FILE (.png, .pdf, .svg)")
+                   help="write a figure (q, tau, V) to FILE; its extension names the format "
+                   "(.png, .pdf, .svg, ...)")
     s.add_argument("--animate", metavar="FILE", help="write an animation (.gif or .html)")
     s.add_argument("--frames", type=int, default=60,
                    help="frames of the animation (default 60)")
@@ -74,9 +75,11 @@ def run(args) -> None:
     if steps < 2:
         raise cli.CliError(f"--duration {args.duration} s at --rate {args.rate} Hz is fewer than "
                            "2 steps")
-    for path, kinds in ((args.plot, None), (args.animate, (".gif", ".html", ".htm"))):
-        if path and kinds and not path.lower().endswith(kinds):
-            raise cli.CliError(f"--animate writes .gif or .html files, given {path!r}")
+    # The output files are checked before the run, not after it.
+    if args.plot:
+        cli._figure_path(args.plot, "--plot")
+    if args.animate and not args.animate.lower().endswith((".gif", ".html", ".htm")):
+        raise cli.CliError(f"--animate writes .gif or .html files, given {args.animate!r}")
     w = args.omega
     # Computed torque's gains act on accelerations (the loop is linearised); the others'
     # act on torques, so each joint's are scaled by its inertia to put its poles near -w.
@@ -138,8 +141,8 @@ def run(args) -> None:
         try:
             from kinedyn import plot
             if what == "figure":
-                plot.summary(robot, res, title=f"{robot.name}, {args.controller}").savefig(
-                    path, dpi=110)
+                cli._save_figure(plot.summary(robot, res, title=f"{robot.name}, "
+                                              f"{args.controller}"), path, "--plot")
             else:
                 plot.animate(robot, res, path, max_frames=args.frames)
         except ImportError as exc:
