@@ -234,3 +234,54 @@ def test_a_format_whose_writer_fails_is_a_one_line_error(capsys, tmp_path, monke
     path = str(tmp_path / "arm.pgf")
     err = _one_error_line(capsys, ["plot", "planar2r", "--out", path])
     assert f"--out {path!r}: matplotlib could not write it: 'xelatex' not found" in err
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["simulate", "planar2r", "--to", "0.1", "0.2", "--duration", "100", "--rate", "1000"],
+     "--duration 100 s at --rate 1000 Hz (1e+05 samples of 2 joints) needs about "),
+    (["identify", "planar2r", "--duration", "1000", "--rate", "100"],
+     "--duration 1000 s at --rate 100 Hz (1e+05 samples of 2 joints) needs about "),
+    (["certify", "planar2r", "--samples", "100000", "--sampled"],
+     "--samples 100000 of 2 joints needs about "),
+    # a product that overflows to inf is refused too (it was an OverflowError)
+    (["simulate", "planar2r", "--to", "0.1", "0.2", "--duration", "1e300", "--rate", "1e300"],
+     "(inf samples of 2 joints)"),
+    (["identify", "planar2r", "--duration", "1e300", "--rate", "1e300"],
+     "(inf samples of 2 joints)"),
+])
+def test_sizes_beyond_the_memory_are_refused_before_allocating(argv, fragment, capsys,
+                                                               monkeypatch):
+    # 1 MiB available: every size above is over half of it, and each ran (or was killed)
+    # before.
+    monkeypatch.setattr(cli, "_available_memory", lambda: 2**20)
+    err = _one_error_line(capsys, argv)
+    assert fragment in err and "GiB of memory, and 0.000977 GiB is available" in err
+
+
+def test_memory_is_read_from_the_system():
+    available = cli._available_memory()
+    assert available is None or available > 0
+
+
+def test_library_errors_and_memory_errors_are_one_line(capsys, monkeypatch):
+    import kinedyn.control
+
+    # A typed error from the library, multi-line: one line, and the run's t named as the
+    # options the user typed.
+    def refuse(*args, **kwargs):
+        raise kd.ArgumentError("t", 1001, "the run's arrays would need 90 GiB\nof memory")
+
+    monkeypatch.setattr(kinedyn.control, "simulate", refuse)
+    err = _one_error_line(capsys, ["simulate", "planar2r", "--to", "0.1", "0.2",
+                                   "--duration", "1"])
+    assert "t: the run's arrays would need 90 GiB of memory (here: --duration 1 s at " \
+           "--rate 1000 Hz, 1001 samples)" in err
+
+    # An allocation no check foresaw: the user asked for too much, not a bug to report.
+    def too_big(args):
+        raise MemoryError("Unable to allocate 1.46 TiB for an array")
+
+    monkeypatch.setattr(cli, "cmd_models", too_big)
+    err = _one_error_line(capsys, ["models"])
+    assert err.strip() == ("kinedyn: error: out of memory (Unable to allocate 1.46 TiB for an "
+                           "array): ask for less (fewer samples, a shorter run, a lower rate)")

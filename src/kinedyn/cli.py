@@ -167,6 +167,37 @@ def _by_kind(robot, revolute: str, prismatic: str) -> str:
     return f"{revolute} or {prismatic}"
 
 
+def _available_memory() -> int | None:
+    """Bytes a new allocation can have without swapping (Linux's MemAvailable, else the
+    free physical pages), or None where the system does not say."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _gib(nbytes: float) -> str:
+    return f"{nbytes / 2**30:.3g} GiB"
+
+
+def _check_memory(nbytes: float, what: str, fix: str) -> None:
+    """A CliError when the arrays of ``what`` (about ``nbytes``) would not fit in memory:
+    said before they are allocated, because Linux lets an allocation of more than there is
+    succeed and then kills the process as its pages are written. Half of what is available,
+    so that the copies the computation makes fit too."""
+    available = _available_memory()
+    if available is not None and nbytes > available / 2:
+        raise CliError(f"{what} needs about {_gib(nbytes)} of memory, and {_gib(available)} "
+                       f"is available: {fix}")
+
+
 def _figure_path(path: str, option: str) -> str:
     """``path`` when matplotlib writes the format its extension names; else a CliError
     naming the formats it writes (matplotlib's own ValueError would surface as an internal
@@ -533,6 +564,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         return 130
+    except MemoryError as exc:  # a size the checks before the work did not foresee
+        print(f"kinedyn: error: out of memory ({_one_line(exc) or 'an allocation failed'}): "
+              "ask for less (fewer samples, a shorter run, a lower rate)", file=sys.stderr)
+        return 1
     except Exception as exc:  # a bug; still one line, but say it is one
         print(f"kinedyn: internal error ({type(exc).__name__}): {_one_line(exc)}. Please "
               "report it.",

@@ -37,6 +37,9 @@ def run(args) -> None:
     if args.seed is not None and args.seed < 0:
         raise cli.CliError(f"--seed must be >= 0, given {args.seed}")
     robot = cli._robot_of(args)
+    # q, qd, qdd and about twenty sampled quantities per sample [8 bytes each].
+    cli._check_memory(8.0 * samples * (3 * robot.n + 20),
+                      f"--samples {samples} of {robot.n} joints", "ask for fewer samples")
     progress = not args.no_progress and not args.json and sys.stderr.isatty()
     report = certify(robot, samples=samples, seed=args.seed, boxes=boxes,
                      method="sampled" if args.sampled else "auto", progress=progress,

@@ -49,6 +49,12 @@ def run(args) -> None:
             need = "positive" if low is None else f">= {low}"
             raise cli.CliError(f"{name} must be {need}, given {value}")
     robot = cli._robot_of(args)
+    n, samples = robot.n, args.duration * args.rate  # a float: it may be inf
+    # q, qd, qdd and two torques, and the regressor's n x 10 n per sample [8 bytes each].
+    cli._check_memory(8.0 * samples * (5 * n + 10 * n * n),
+                      f"--duration {args.duration:g} s at --rate {args.rate:g} Hz "
+                      f"({samples:.3g} samples of {n} joints)",
+                      "shorten the experiment or lower the rate")
     show = not args.no_progress and not args.json and sys.stderr.isatty()
     bar = None
     if show:

@@ -71,10 +71,16 @@ def run(args) -> None:
             raise cli.CliError(f"{name} must be a positive number, given {v}")
     if args.frames < 2:
         raise cli.CliError(f"--frames must be at least 2, given {args.frames}")
-    steps = int(round(args.duration * args.rate))
+    steps = float(np.round(args.duration * args.rate))  # a float: it may be inf
     if steps < 2:
         raise cli.CliError(f"--duration {args.duration} s at --rate {args.rate} Hz is fewer than "
                            "2 steps")
+    # t, E, V, Vdot and q, qd, qdd, tau at each of the steps + 1 output times [8 bytes each].
+    cli._check_memory(8.0 * (steps + 1) * (4 + 4 * n),
+                      f"--duration {args.duration:g} s at --rate {args.rate:g} Hz "
+                      f"({steps + 1:.3g} samples of {n} joints)",
+                      "shorten the run or lower the rate")
+    steps = int(steps)
     # The output files are checked before the run, not after it.
     if args.plot:
         cli._figure_path(args.plot, "--plot")
@@ -98,8 +104,14 @@ def run(args) -> None:
                                                                                 Kd, ref)
     t = np.linspace(0.0, args.duration, steps + 1)
     t0 = time.perf_counter()
-    res = simulate(robot, q0, np.zeros(n), t, ctl, method="rk4", progress=not args.json,
-                   joint_limits=args.joint_limits, codegen=args.codegen)
+    try:
+        res = simulate(robot, q0, np.zeros(n), t, ctl, method="rk4", progress=not args.json,
+                       joint_limits=args.joint_limits, codegen=args.codegen)
+    except kd.ArgumentError as exc:
+        if exc.name == "t":  # the library's t is the user's --duration and --rate
+            raise cli.CliError(f"{exc} (here: --duration {args.duration:g} s at --rate "
+                               f"{args.rate:g} Hz, {steps + 1} samples)") from None
+        raise
     elapsed = time.perf_counter() - t0
     good = np.flatnonzero(np.isfinite(res.V))
     rise = float(np.max(np.diff(res.V[good]))) if good.size > 1 else float("nan")
