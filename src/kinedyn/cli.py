@@ -38,10 +38,15 @@ def _is_urdf(spec: str) -> bool:
     return spec.endswith((".urdf", ".xml")) or "/" in spec
 
 
-def _robot(spec: str, tip: str | None = None, params: Sequence[str] | None = None
-           ) -> "kd.Robot":
-    """The robot MODEL names: a built-in (with its factory's ``--param NAME=VALUE``) or a
-    URDF file (with ``--tip``)."""
+def _robot_of(args) -> "kd.Robot":
+    """The robot a subcommand's MODEL, ``--tip`` and ``--param`` arguments name: a built-in
+    (with its factory's ``--param NAME=VALUE``) or a URDF file (with ``--tip``).
+
+    The one way every subcommand builds its robot, so that no subcommand can take a model
+    option and drop it: ``args`` must come from a parser given ``model_arg`` (reading the
+    options as attributes, not with defaults, makes a parser without them fail loudly).
+    """
+    spec, tip, params = args.model, args.tip, args.param
     if _is_urdf(spec):
         if params:
             raise CliError(f"--param applies to built-in models only; a URDF's values are "
@@ -57,11 +62,6 @@ def _robot(spec: str, tip: str | None = None, params: Sequence[str] | None = Non
     if tip is not None:
         raise CliError("--tip applies to URDF files only")
     return kd.models.load(spec, **_params(spec, params or ()))
-
-
-def _robot_of(args) -> "kd.Robot":
-    """:func:`_robot` of a subcommand's MODEL, ``--tip`` and ``--param`` arguments."""
-    return _robot(args.model, getattr(args, "tip", None), getattr(args, "param", None))
 
 
 _TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
@@ -165,6 +165,65 @@ def _by_kind(robot, revolute: str, prismatic: str) -> str:
     if kinds == {"prismatic"}:
         return prismatic
     return f"{revolute} or {prismatic}"
+
+
+def _available_memory() -> int | None:
+    """Bytes a new allocation can have without swapping (Linux's MemAvailable, else the
+    free physical pages), or None where the system does not say."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _gib(nbytes: float) -> str:
+    return f"{nbytes / 2**30:.3g} GiB"
+
+
+def _check_memory(nbytes: float, what: str, fix: str) -> None:
+    """A CliError when the arrays of ``what`` (about ``nbytes``) would not fit in memory:
+    said before they are allocated, because Linux lets an allocation of more than there is
+    succeed and then kills the process as its pages are written. Half of what is available,
+    so that the copies the computation makes fit too."""
+    available = _available_memory()
+    if available is not None and nbytes > available / 2:
+        raise CliError(f"{what} needs about {_gib(nbytes)} of memory, and {_gib(available)} "
+                       f"is available: {fix}")
+
+
+def _figure_path(path: str, option: str) -> str:
+    """``path`` when matplotlib writes the format its extension names; else a CliError
+    naming the formats it writes (matplotlib's own ValueError would surface as an internal
+    error after the work is done, and a path with no extension would be written to
+    ``path.png``, not to ``path``)."""
+    try:
+        from matplotlib.backend_bases import FigureCanvasBase
+    except ImportError:
+        raise CliError(f"{option} needs matplotlib: pip install 'kinedyn[plot]'") from None
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    ext = os.path.splitext(path)[1].lstrip(".").lower()
+    if ext not in formats:
+        given = f"matplotlib cannot write .{ext} files" if ext else "no file extension"
+        raise CliError(f"{option} {path!r}: {given}; give one of "
+                       f"{', '.join('.' + f for f in formats)}")
+    return path
+
+
+def _save_figure(fig, path: str, option: str) -> None:
+    """``fig`` written to ``path`` (checked by :func:`_figure_path`); a format whose writer
+    needs a tool that is missing (.pgf needs LaTeX) is the user's to fix, so a one-line
+    error rather than an internal one."""
+    try:
+        fig.savefig(path, dpi=110)
+    except (RuntimeError, ValueError) as exc:
+        raise CliError(f"{option} {path!r}: matplotlib could not write it: {exc}") from None
 
 
 def _warn(message: str) -> None:
@@ -364,10 +423,10 @@ def cmd_dynamics(args) -> None:
 
 
 def cmd_derive(args) -> None:
-    if args.model == "planar2r" and not args.numeric and not args.param:
+    if args.model == "planar2r" and not (args.numeric or args.param or args.tip):
         robot = kd.models.planar2r(symbolic=True)
-    else:
-        robot = _robot(args.model, None, args.param)
+    else:  # any model option asks for that robot's numbers (and --tip is checked there)
+        robot = _robot_of(args)
     t0 = time.perf_counter()
     dyn = kd.symbolic.derive(robot, simplify=not args.no_simplify, snap=not args.no_snap)
     dt = time.perf_counter() - t0
@@ -423,13 +482,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print JSON")
     s.set_defaults(fn=cmd_models)
 
-    def model_arg(s):
+    def model_arg(s, json: bool = True, param_help: str = ""):
+        """MODEL and the model options every subcommand that takes a model has (read by
+        :func:`_robot_of`), and ``--json`` unless the subcommand prints no JSON."""
         s.add_argument("model", metavar="MODEL", help="built-in name or URDF path")
         s.add_argument("--tip", help="end-effector link of a URDF (default: end of the chain)")
         s.add_argument("--param", nargs="+", action="extend", metavar="NAME=VALUE",
                        help="a built-in model's factory parameters, e.g. --param l1=0.26 "
-                       "m2=2.05 (see 'kinedyn models')")
-        s.add_argument("--json", action="store_true", help="print JSON (always rad and m)")
+                       f"m2=2.05 (see 'kinedyn models'){param_help}")
+        if json:
+            s.add_argument("--json", action="store_true", help="print JSON (always rad and m)")
 
     s = sub.add_parser("fk", help="forward kinematics: the end-effector pose at q")
     model_arg(s)
@@ -465,7 +527,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(fn=cmd_dynamics)
 
     s = sub.add_parser("derive", help="closed-form M, C, g by Euler-Lagrange")
-    s.add_argument("model", metavar="MODEL", help="built-in name or URDF path")
+    model_arg(s, json=False, param_help="; numbers, not symbols")
     s.add_argument("--latex", action="store_true", help="print a LaTeX fragment")
     s.add_argument("--steps", action="store_true", help="include the intermediate steps")
     s.add_argument("--numeric", action="store_true",
@@ -473,8 +535,6 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-simplify", action="store_true", help="skip simplification")
     s.add_argument("--no-snap", action="store_true",
                    help="keep angles within 1e-6 rad of multiples of pi/12 as given")
-    s.add_argument("--param", nargs="+", action="extend", metavar="NAME=VALUE",
-                   help="a built-in model's factory parameters (numbers, not symbols)")
     s.set_defaults(fn=cmd_derive)
 
     s = sub.add_parser("bench", help="time kinedyn's algorithms here (first call compiles)")
@@ -519,6 +579,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         return 130
+    except MemoryError as exc:  # a size the checks before the work did not foresee
+        print(f"kinedyn: error: out of memory ({_one_line(exc) or 'an allocation failed'}): "
+              "ask for less (fewer samples, a shorter run, a lower rate)", file=sys.stderr)
+        return 1
     except Exception as exc:  # a bug; still one line, but say it is one
         print(f"kinedyn: internal error ({type(exc).__name__}): {_one_line(exc)}. Please "
               "report it.",

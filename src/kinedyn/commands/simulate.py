@@ -37,7 +37,8 @@ def register(sub, model_arg) -> None:
                    help="run on code generated for this robot and law (2-4x faster steps; "
                    "compiled once per robot and cached, a few seconds the first time)")
     s.add_argument("--plot", metavar="FILE",
-                   help="write a figure (q, tau, V) to FILE (.png, .pdf, .svg)")
+                   help="write a figure (q, tau, V) to FILE; its extension names the format "
+                   "(.png, .pdf, .svg, ...)")
     s.add_argument("--animate", metavar="FILE", help="write an animation (.gif or .html)")
     s.add_argument("--frames", type=int, default=60,
                    help="frames of the animation (default 60)")
@@ -60,7 +61,7 @@ def run(args) -> None:
     from kinedyn import trajectory as tj
     from kinedyn.control import PD, ComputedTorque, PDGravity, PDPlus, simulate
 
-    robot = cli._robot(args.model, args.tip)
+    robot = cli._robot_of(args)
     n = robot.n
     goal = cli._vector(args.to, n, "--to")
     q0 = cli._vector(args.start, n, "--from")
@@ -70,13 +71,21 @@ def run(args) -> None:
             raise cli.CliError(f"{name} must be a positive number, given {v}")
     if args.frames < 2:
         raise cli.CliError(f"--frames must be at least 2, given {args.frames}")
-    steps = int(round(args.duration * args.rate))
+    steps = float(np.round(args.duration * args.rate))  # a float: it may be inf
     if steps < 2:
         raise cli.CliError(f"--duration {args.duration} s at --rate {args.rate} Hz is fewer than "
                            "2 steps")
-    for path, kinds in ((args.plot, None), (args.animate, (".gif", ".html", ".htm"))):
-        if path and kinds and not path.lower().endswith(kinds):
-            raise cli.CliError(f"--animate writes .gif or .html files, given {path!r}")
+    # t, E, V, Vdot and q, qd, qdd, tau at each of the steps + 1 output times [8 bytes each].
+    cli._check_memory(8.0 * (steps + 1) * (4 + 4 * n),
+                      f"--duration {args.duration:g} s at --rate {args.rate:g} Hz "
+                      f"({steps + 1:.3g} samples of {n} joints)",
+                      "shorten the run or lower the rate")
+    steps = int(steps)
+    # The output files are checked before the run, not after it.
+    if args.plot:
+        cli._figure_path(args.plot, "--plot")
+    if args.animate and not args.animate.lower().endswith((".gif", ".html", ".htm")):
+        raise cli.CliError(f"--animate writes .gif or .html files, given {args.animate!r}")
     w = args.omega
     # Computed torque's gains act on accelerations (the loop is linearised); the others'
     # act on torques, so each joint's are scaled by its inertia to put its poles near -w.
@@ -95,8 +104,14 @@ def run(args) -> None:
                                                                                 Kd, ref)
     t = np.linspace(0.0, args.duration, steps + 1)
     t0 = time.perf_counter()
-    res = simulate(robot, q0, np.zeros(n), t, ctl, method="rk4", progress=not args.json,
-                   joint_limits=args.joint_limits, codegen=args.codegen)
+    try:
+        res = simulate(robot, q0, np.zeros(n), t, ctl, method="rk4", progress=not args.json,
+                       joint_limits=args.joint_limits, codegen=args.codegen)
+    except kd.ArgumentError as exc:
+        if exc.name == "t":  # the library's t is the user's --duration and --rate
+            raise cli.CliError(f"{exc} (here: --duration {args.duration:g} s at --rate "
+                               f"{args.rate:g} Hz, {steps + 1} samples)") from None
+        raise
     elapsed = time.perf_counter() - t0
     good = np.flatnonzero(np.isfinite(res.V))
     rise = float(np.max(np.diff(res.V[good]))) if good.size > 1 else float("nan")
@@ -138,8 +153,8 @@ def run(args) -> None:
         try:
             from kinedyn import plot
             if what == "figure":
-                plot.summary(robot, res, title=f"{robot.name}, {args.controller}").savefig(
-                    path, dpi=110)
+                cli._save_figure(plot.summary(robot, res, title=f"{robot.name}, "
+                                              f"{args.controller}"), path, "--plot")
             else:
                 plot.animate(robot, res, path, max_frames=args.frames)
         except ImportError as exc:
