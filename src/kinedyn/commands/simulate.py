@@ -35,7 +35,9 @@ def register(sub, model_arg) -> None:
                    "a joint leaves them, or clamp (hard inelastic stops)")
     s.add_argument("--codegen", action="store_true",
                    help="run on code generated for this robot and law (2-4x faster steps; "
-                   "compiled once per robot and cached, a few seconds the first time)")
+                   "compiled once per robot and cached, about 10 s the first time); "
+                   "without it, generated code runs where it is compiled already or the "
+                   "run is long enough to pay for it")
     s.add_argument("--plot", metavar="FILE",
                    help="write a figure (q, tau, V) to FILE; its extension names the format "
                    "(.png, .pdf, .svg, ...)")
@@ -106,7 +108,8 @@ def run(args) -> None:
     t0 = time.perf_counter()
     try:
         res = simulate(robot, q0, np.zeros(n), t, ctl, method="rk4", progress=not args.json,
-                       joint_limits=args.joint_limits, codegen=args.codegen)
+                       joint_limits=args.joint_limits,
+                       codegen=True if args.codegen else "auto")
     except kd.ArgumentError as exc:
         if exc.name == "t":  # the library's t is the user's --duration and --rate
             raise cli.CliError(f"{exc} (here: --duration {args.duration:g} s at --rate "
