@@ -166,7 +166,7 @@ def test_batch_over_initial_conditions_equals_single_runs():
 def test_monte_carlo_over_robot_parameters():
     robots = [kd.models.planar2r(m2=m) for m in (0.5, 1.0, 2.0)]
     t = np.linspace(0.0, 3.0, 301)
-    ctl = PDGravity(ARM, 100.0, 20.0, [0.5, 0.3])  # the nominal model's gravity compensation
+    ctl = PDGravity(ARM, 100.0, 20.0, [0.5, 0.3], model_mismatch=True)  # the nominal model
     mc = simulate(robots, [0.0, 0.0], [0.0, 0.0], t, ctl, method="rk4", substeps=10)
     assert mc.q.shape == (3, 301, 2)
     for b, r in enumerate(robots):

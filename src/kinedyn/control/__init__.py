@@ -11,7 +11,8 @@ True
 """
 from kinedyn.control.controllers import (PD, ComputedTorque, Controller, PDGravity, PDPlus,
                                          SlotineLi)
-from kinedyn.control.simulate import SimulationResult, simulate
+from kinedyn.control.simulate import (SimulationResult, StepSizeWarning, check_result_size,
+                                      simulate)
 
 __all__ = ["Controller", "PD", "PDGravity", "ComputedTorque", "PDPlus", "SlotineLi",
-           "simulate", "SimulationResult"]
+           "simulate", "SimulationResult", "StepSizeWarning", "check_result_size"]
