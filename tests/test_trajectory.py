@@ -211,6 +211,8 @@ def test_cartesian_pose_line_for_a_6dof_arm():
     assert tr.success, tr.message
     err = kd.spatial.pose_error(kd.fk(puma, tr.q_knots), tr.targets)
     assert np.abs(err).max() < 1e-7
+    # between the knots, the spline is checked in orientation too
+    assert tr.path_rotation_error.shape == (10,) and tr.path_rotation_error.max() < 1e-3
 
 
 def test_cartesian_failure_is_reported_where_it_happens():

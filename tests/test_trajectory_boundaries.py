@@ -227,16 +227,7 @@ def test_too_few_knots_for_the_curvature_are_reported_and_path_tol_decides():
     assert 1e-3 < worst < 0.1
     ok = tj.circle(ARM, [1.0, 0.5], 0.3, 2.0, q0=[0.3, 1.0], samples=9, path_tol=2 * worst)
     assert ok.success, ok.message
-    # a pose path is checked in orientation too
-    puma = kd.models.load("puma560")
-    q0 = np.array([0.1, 0.5, -1.0, 0.2, 0.6, 0.1])
-    X0 = kd.fk(puma, q0)
-    X1 = X0.copy()
-    X1[:3, 3] += [0.05, 0.08, -0.05]
-    X1[:3, :3] = kd.spatial.rpy_to_matrix(np.array([0.2, -0.1, 0.1])) @ X0[:3, :3]
-    tr = tj.line(puma, X0, X1, 1.0, q0=q0, samples=11)
-    assert tr.success, tr.message
-    assert tr.path_rotation_error.shape == (10,) and tr.path_rotation_error.max() < 1e-3
+    # (a pose path is checked in orientation too: test_trajectory's pose line)
 
 
 def test_nearest_turn_respects_the_joint_limits():
