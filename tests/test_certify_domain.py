@@ -190,3 +190,35 @@ def test_cli_certify_prints_the_domain_and_the_verdicts(capsys):
     assert cli.main(arm_args + ["--json", "--domain", "torus", "--sampled"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["domain"] == "torus" and d["properties"][0]["holds"] == "sampled"
+
+
+# -- a rigorous alpha > 0 for a 6-DoF arm with a light wrist ---------------------------------
+def test_puma560_rigorous_alpha_is_positive_and_within_2x_of_the_estimate():
+    import importlib
+
+    C = importlib.import_module("kinedyn.properties.certify")
+    puma = kd.models.load("puma560")
+    dom = C._domain(puma)
+    assert dom.name == "limits"
+    q = np.random.default_rng(0).uniform(dom.lo, dom.hi, (2048, puma.n))
+    est = np.linalg.eigvalsh(kd.mass_matrix(puma, q))[:, 0].min()
+    polys = C._models(puma)
+    a, res = C._scaled_alpha(polys, q, 15000, 0.01, None, (dom.lo, dom.hi), est)
+    # the wrist's inertia is 1e5 times the arm's: lambda_min(M) is about 4e-5 kg m^2
+    assert 0.5 * est <= a <= est and res.converged
+    fresh = np.random.default_rng(1).uniform(dom.lo, dom.hi, (4000, puma.n))
+    assert a <= np.linalg.eigvalsh(kd.mass_matrix(puma, fresh))[:, 0].min()
+    # a budget too small proves nothing, and says so by a bound below every sample
+    small, _ = C._scaled_alpha(polys, q, 64, 0.01, None, (dom.lo, dom.hi), est)
+    assert small < 0
+
+
+def test_branch_and_bound_spends_the_whole_budget_on_the_worst_boxes():
+    arm = kd.models.load("puma560")
+    PM = B.fit(lambda Q: kd.mass_matrix(arm, Q), arm.n, range(1, arm.n), 2, (arm.n, arm.n))
+    a = B.branch_and_bound(PM, "neg_lmin", 0.0, budget=1023, rtol=1e-6)
+    b = B.branch_and_bound(PM, "neg_lmin", 0.0, budget=1800, rtol=1e-6)
+    # a level of 1024 boxes does not fit in 1800 - 1023: its worst 388 pairs are split
+    assert not a.converged and not b.converged
+    assert a.boxes == 1023 and 1023 < b.boxes <= 1800
+    assert b.bound <= a.bound

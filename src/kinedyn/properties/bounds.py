@@ -41,7 +41,8 @@ coordinate that costs it most (its share of the affine spread and of the remaind
 bound returned is the largest bound of a box that was settled or left when the budget ran
 out, so it is valid whenever it stops. A box keeps the smaller of its own bound and its
 parent's (it lies inside the parent), so the bound never gets worse with a larger budget:
-each level refines the one before, and the budget only decides where it stops. Round-off is covered by a margin added to ``E``: the
+each level refines the one before, and the budget only decides where it stops (a level
+the budget cannot split whole splits its worst boxes, which decide the bound). Round-off is covered by a margin added to ``E``: the
 coefficients dropped as zero, plus four times the largest difference between the expansion
 and the compiled kernels at random configurations; the smallest terms (at most 0.2 % of the
 best value in total) also join the margin rather than the sums, which saves time only.
@@ -385,7 +386,7 @@ def _chunk_task(args):
 
 def branch_and_bound(poly: TrigPoly, fname: str, lower: float, *, factor: float = 1.0,
                      rtol: float = 0.01, budget: int = 20000, client=None,
-                     progress=None, box=None) -> BoundResult:
+                     progress=None, box=None, target: float | None = None) -> BoundResult:
     """A rigorous upper bound of ``sup_q f(T(q))`` over the torus, or over the box ``box``
     (see the module docstring).
 
@@ -402,6 +403,8 @@ def branch_and_bound(poly: TrigPoly, fname: str, lower: float, *, factor: float 
             joint-limit box), or None for the torus. ``T`` is periodic, so a range of a
             whole turn or more is the torus in that coordinate; ``lower`` must then be a
             value attained inside the box.
+        target: boxes whose bound is at most ``target`` are settled too (a caller that
+            only needs ``sup <= target``, a proof, stops refining there); None: no target.
     """
     F, _ = functional(fname, factor)
     # the smallest terms cost time and little else: up to 0.2 % of the best value joins the
@@ -433,6 +436,7 @@ def branch_and_bound(poly: TrigPoly, fname: str, lower: float, *, factor: float 
     settled = -np.inf
     total = 0
     converged = False
+    left_over = False  # boxes above the threshold left unsplit when the budget ran out
     scale = float(poly.mag.sum()) + 1e-300
     while True:
         pieces = [(poly, fname, factor, centers[i:i + chunk], radii[i:i + chunk], dims)
@@ -452,15 +456,27 @@ def branch_and_bound(poly: TrigPoly, fname: str, lower: float, *, factor: float 
             if centre[i] > best:
                 best, best_q = float(centre[i]), centers[i].copy()
         threshold = best + rtol * abs(best) + 1e-12 * scale
+        if target is not None:
+            threshold = max(threshold, float(target))
         keep = upper > threshold
         if np.any(~keep):
             settled = max(settled, float(upper[~keep].max()))
         if not np.any(keep):
-            converged = True
+            converged = not left_over
             break
         if total + 2 * int(keep.sum()) > budget or d == 0:
-            settled = max(settled, float(upper[keep].max()))
-            break
+            # the budget cannot split them all: split the worst that fit (they decide the
+            # bound), and the others stay as they are
+            room = (budget - total) // 2 if d else 0
+            idx = np.flatnonzero(keep)
+            idx = idx[np.argsort(-upper[idx], kind="stable")]
+            if len(idx) > room:
+                settled = max(settled, float(upper[idx[room:]].max()))
+                left_over = True
+            if room < 1:
+                break
+            keep = np.zeros_like(keep)
+            keep[idx[:room]] = True
         centers, radii = centers[keep], radii[keep]
         j = split[keep]
         rows = np.arange(len(centers))

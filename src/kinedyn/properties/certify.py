@@ -307,18 +307,32 @@ def _models(robot):
 
 
 # constant -> (expansion, functional, weight of the box budget)
-_PLAN = {"beta": ("M", "lmax", 1.0), "alpha": ("M", "neg_lmin", 0.3),
+# (alpha's unscaled route proves little on an arm with a light wrist: the scaled one, with
+# the budget of _ALPHA_SCALED, is the one that does)
+_PLAN = {"beta": ("M", "lmax", 1.0), "alpha": ("M", "neg_lmin", 0.1),
          "k_M": ("D", "tnorm", 0.3), "k_c": ("G", "tnorm", 0.3), "k": ("g", "vnorm", 1.0),
          "k_g": ("Dg", "mnorm", 1.0), "beta_book": ("M", "maxabs", 0.3),
          "k_M_book": ("D", "maxabs", 0.1), "k_c_book": ("G", "maxabs", 0.1),
          "k_g_book": ("Dg", "maxabs", 0.5)}
 
 
-def _scaled_alpha(polys, q, budget, rtol, client, box=None) -> tuple[float, B.BoundResult | None]:
-    """A rigorous lower bound of alpha through ``S = D^-1/2 M D^-1/2``, ``D`` the mean
-    diagonal of M over the torus: ``M = D^1/2 S D^1/2 >= lambda_min(S) min(D) I``. The
-    scaling keeps the light wrist links from being swamped by the remainders of the heavy
-    ones, so that ``lambda_min(S) > 0`` proves M positive definite on the whole torus.
+_ALPHA_SCALED = 1.0  # weight of the box budget of alpha's scaled, shifted route
+
+
+def _scaled_alpha(polys, q, budget, rtol, client, box=None,
+                  alpha_est=None) -> tuple[float, B.BoundResult | None]:
+    """A rigorous lower bound of alpha through ``S_t = D^-1/2 (M - t I) D^-1/2``, ``D`` the
+    mean diagonal of M over the torus: ``M - t I = D^1/2 S_t D^1/2``, so ``lambda_min(S_t)
+    >= -b`` gives ``lambda_min(M) >= t - b max(D)`` (``b > 0``) or ``>= t + |b| min(D)``
+    (``b <= 0``). The scaling keeps the light wrist links from being swamped by the
+    remainders of the heavy ones, and the shift ``t``, a fraction of the sampled
+    ``alpha_est``, makes the branch and bound a proof of ``M >= t I``: boxes where ``S_t``
+    is shown positive definite are settled at once (its ``target``), so the budget goes
+    where M comes near ``t I``. ``t`` climbs 0.5, 0.8, 0.95 of ``alpha_est`` while the
+    budget proves it (or, when 0.5 fails, tries 0.2 and 0.05 with what is left);
+    ``alpha_est`` None: ``t = 0`` only. (Without a proof, ``b > 0``, the bound is
+    ``t - b max(D)``: ``S_t >= -b I`` gives ``M >= t I - b D``, whose least eigenvalue
+    uses the largest ``D``.)
 
     The round-off margin of the expansion scales by the map's Frobenius gain ``max_ij
     w_i w_j = 1 / min(D)``, so a diagonal entry lost in the round-off of the heavy ones
@@ -332,11 +346,30 @@ def _scaled_alpha(polys, q, budget, rtol, client, box=None) -> tuple[float, B.Bo
     if not diag.min() > 0:
         return -np.inf, None
     w = 1.0 / np.sqrt(diag)
-    PS = PM.map(lambda A: A * w[:, None] * w[None, :], (n, n), gain=float(w.max() ** 2))
-    lower = -float(np.linalg.eigvalsh(PS(q))[:, 0].min())
-    res = B.branch_and_bound(PS, "neg_lmin", lower, rtol=rtol, budget=budget, client=client,
-                             box=box)
-    return -res.bound * float(diag.min()), res
+    eye = np.eye(n).reshape(-1)
+    shift = alpha_est is not None and alpha_est > 0
+    ladder, down = ([0.5, 0.8, 0.95], [0.2, 0.05]) if shift else ([0.0], [])
+    best, best_res, left, first = -np.inf, None, int(budget), True
+    while ladder:
+        t = ladder.pop(0) * (alpha_est if shift else 0.0)
+        coef = PM.coef.copy()
+        coef[zero] -= t * eye  # (the constant term: M - t I)
+        PMt = B.TrigPoly(PM.freqs, coef, PM.shape, PM.pad)
+        PS = PMt.map(lambda A: A * w[:, None] * w[None, :], (n, n), gain=float(w.max() ** 2))
+        lower = -float(np.linalg.eigvalsh(PS(q))[:, 0].min())
+        res = B.branch_and_bound(PS, "neg_lmin", lower, rtol=rtol, budget=max(1, left),
+                                 client=client, box=box, target=0.0 if t > 0 else None)
+        left -= res.boxes
+        b = res.bound
+        a = t - b * float(diag.max()) if b > 0 else t - b * float(diag.min())
+        if a > best:
+            best, best_res = a, res
+        if left < 1:
+            break
+        if b > 0:  # t not proved: climb no further; below the first rung, try lower ones
+            ladder = down if first else []
+        first = False
+    return best, best_res
 
 
 def _bounds(robot, est, boxes, rtol, client, progress, q, dom=None) -> tuple[dict, dict]:
@@ -355,11 +388,11 @@ def _bounds(robot, est, boxes, rtol, client, progress, q, dom=None) -> tuple[dic
         out[key] = -res.bound if key == "alpha" else res.bound
         info[key] = res
         bar is not None and bar.update(1)
-    a_s, res = _scaled_alpha(polys, q, max(1, int(0.3 * boxes)), rtol, client,
-                             (dom.lo, dom.hi))
-    if res is not None:
-        info["alpha_scaled"] = res
-        out["alpha"] = max(out["alpha"], a_s)
+    a_s, res = _scaled_alpha(polys, q, max(1, int(_ALPHA_SCALED * boxes)), rtol, client,
+                             (dom.lo, dom.hi), est["alpha"])
+    if res is not None and a_s > out["alpha"]:
+        # (the route that gave alpha's bound is the one whose budget the notes report)
+        out["alpha"], info["alpha"] = a_s, res
     # M's expansion is symmetric to within its margin: sum_k ||A_k - A_k^T||_F + its pad
     # bounds max_q ||M(q) - M(q)^T||_F, a proof of the symmetry of the model
     PM = polys["M"]
