@@ -7,3 +7,7 @@ from kinedyn.identification.physical import pseudo_inertia
 
 __all__ = ["BaseParameters", "base_parameters", "IdentificationResult", "identify",
            "identify_energy", "FourierExcitation", "fourier_excitation", "pseudo_inertia"]
+from kinedyn.identification.data import (Estimate, Experiment, load_estimate,  # noqa: E402
+                                         read_experiment, write_estimate)
+
+__all__ += ["Experiment", "Estimate", "read_experiment", "write_estimate", "load_estimate"]
