@@ -396,6 +396,14 @@ def _ik_all(args, robot, target) -> None:
 
 def cmd_dynamics(args) -> None:
     robot = _robot_of(args)
+    if args.params_file is not None:  # an estimate of `kinedyn identify --out`
+        from kinedyn.identification.data import load_estimate
+
+        try:
+            robot = load_estimate(args.params_file).apply(robot)
+        except kd.ArgumentError as exc:
+            raise CliError(f"--params-file {args.params_file}: "
+                           f"{str(exc).split(': ', 1)[1]}") from None
     q = _to_si(robot, _vector(args.q, robot.n, "--q"), args.deg)
     qd = _to_si(robot, _vector(args.qd, robot.n, "--qd"), args.deg)
     qdd = _to_si(robot, _vector(args.qdd, robot.n, "--qdd"), args.deg)
@@ -524,10 +532,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--qdd", type=float, nargs="+", help="joint accelerations")
     s.add_argument("--deg", action="store_true",
                    help="revolute joint positions, rates and accelerations in degrees")
+    s.add_argument("--params-file", metavar="FILE",
+                   help="the inertial parameters of an estimate written by 'kinedyn identify "
+                   "--out' (an ols/wls estimate: the model's own moved the least to match it)")
     s.set_defaults(fn=cmd_dynamics)
 
     s = sub.add_parser("derive", help="closed-form M, C, g by Euler-Lagrange")
-    model_arg(s, json=False, param_help="; numbers, not symbols")
+    model_arg(s, param_help="; numbers, not symbols")
     s.add_argument("--latex", action="store_true", help="print a LaTeX fragment")
     s.add_argument("--steps", action="store_true", help="include the intermediate steps")
     s.add_argument("--numeric", action="store_true",
