@@ -166,6 +166,87 @@ class SimulationResult:
 
         return _summary.table(*self._summary())
 
+    def _columns(self, joint_names=None) -> tuple[list[str], np.ndarray]:
+        """``(names, data)``: the table of :meth:`to_csv`, ``data`` ``(rows, columns)``."""
+        q = np.asarray(self.q, dtype=float)
+        n = q.shape[-1]
+        if joint_names is None:
+            suffixes = [str(i + 1) for i in range(n)]
+        else:
+            suffixes = [str(s) for s in joint_names]
+            if len(suffixes) != n or isinstance(joint_names, str):
+                raise ArgumentError("joint_names", joint_names,
+                                    f"needs {n} names (one per joint), given "
+                                    f"{1 if isinstance(joint_names, str) else len(suffixes)}")
+            if len(set(suffixes)) != n:
+                raise ArgumentError("joint_names", joint_names,
+                                    "the names must be distinct (they name the columns)")
+            suffixes = ["_" + s for s in suffixes]
+        batch = q.ndim == 3
+        B, T = (q.shape[0] if batch else 1), self.t.size
+        # Every quantity as (B, T, k); a batch's rows are run after run (long format), so
+        # one table holds any number of runs and reads back with one groupby("run").
+        blocks = [("t", np.broadcast_to(self.t[None, :, None], (B, T, 1)), False)]
+        for name, a in (("q", self.q), ("qd", self.qd), ("qdd", self.qdd), ("tau", self.tau)):
+            blocks.append((name, np.asarray(a, dtype=float).reshape(B, T, n), True))
+        if self.reference is not None:
+            # The reference at the samples: what the tracking error q_ref - q is taken from.
+            ref = np.asarray(self.reference.q(self.t), dtype=float).reshape(T, n)
+            blocks.append(("q_ref", np.broadcast_to(ref, (B, T, n)), True))
+        for name, a in (("energy", self.energy), ("V", self.V), ("Vdot", self.Vdot)):
+            if a is not None:  # V and Vdot exist with a controller that has them
+                blocks.append((name, np.asarray(a, dtype=float).reshape(B, T, 1), False))
+        names = ["run"] if batch else []
+        for name, _, per_joint in blocks:
+            names += [name + s for s in suffixes] if per_joint else [name]
+        cols = [np.broadcast_to(np.arange(B, dtype=float)[:, None, None], (B, T, 1))] \
+            if batch else []
+        data = np.concatenate(cols + [a for _, a, _ in blocks], axis=2).reshape(B * T, -1)
+        return names, data
+
+    def to_dataframe(self, joint_names=None):
+        """The run as a pandas DataFrame, one row per sample (needs pandas).
+
+        Columns: ``t`` [s]; ``q1..qn``, ``qd1..``, ``qdd1..``, ``tau1..`` (the joints'
+        names instead of ``1..n`` with ``joint_names``, as ``q_shoulder``); ``q_ref1..``
+        when the run has a ``reference``; ``energy`` [J]; ``V`` and ``Vdot`` when the
+        controller has a Lyapunov function. A batch of ``B`` runs is ``B T`` rows with a
+        first column ``run`` (0 to ``B - 1``). Samples after a stopped run's stop are NaN.
+
+        Args:
+            joint_names: ``n`` distinct names for the column suffixes (for instance
+                ``robot.joint_names``); None: ``1..n``.
+
+        Raises:
+            ImportError: pandas is not installed (``pip install pandas``).
+            ArgumentError: ``joint_names`` not ``n`` distinct names.
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("SimulationResult.to_dataframe needs pandas, which is not "
+                              "installed: pip install pandas (or use to_csv, which does not "
+                              "need it)") from None
+        names, data = self._columns(joint_names)
+        df = pd.DataFrame(data, columns=names)
+        if "run" in df:
+            df["run"] = df["run"].astype(int)
+        return df
+
+    def to_csv(self, path, joint_names=None) -> None:
+        """Write the run to a CSV file: a header line of column names, then one line per
+        sample, the columns of :meth:`to_dataframe` (pandas not needed). Numbers are written
+        with 17 significant digits, so they read back exactly (``numpy.loadtxt(path,
+        delimiter=",", skiprows=1)`` or ``pandas.read_csv(path)``); NaN as ``nan``.
+
+        Args:
+            path: the file to write [str or path-like]; overwritten.
+            joint_names: as :meth:`to_dataframe`.
+        """
+        names, data = self._columns(joint_names)
+        fmt = ["%d" if name == "run" else "%.17g" for name in names]
+        np.savetxt(path, data, fmt=fmt, delimiter=",", header=",".join(names), comments="")
+
 
 def _times(t) -> np.ndarray:
     t = np.asarray(t, dtype=float)
