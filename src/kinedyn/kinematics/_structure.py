@@ -8,6 +8,13 @@ from kinedyn.errors import ShapeError
 PLANAR_TOL = 1e-9  # [-]: how far from base z a joint axis may point and still be "along" it
 
 
+def beyond_boundary(distance: float) -> str:
+    """The words for an unreachable target's distance [m] from the workspace boundary: one
+    phrase for :func:`~kinedyn.ik` (its best position error) and :func:`~kinedyn.ik_analytic`
+    (``UnreachableError.distance``), so that both say the same number the same way."""
+    return f"{distance:.3g} m from the workspace boundary"
+
+
 def is_planar_xy(robot) -> bool:
     """True when the arm moves in the base x-y plane: every revolute axis parallel to base z
     and every prismatic axis perpendicular to it (at ``q = 0``, which is enough: rotations

@@ -58,7 +58,7 @@ from kinedyn.compiled import compiled
 from kinedyn.errors import ArgumentError, JointLimitError, ShapeError, UnreachableError
 from kinedyn.kinematics import _ik_analytic_kernels as K
 from kinedyn.kinematics._ik_kernels import check_targets, pack_poses, POSE
-from kinedyn.kinematics._structure import closed_form, require_planar_xy
+from kinedyn.kinematics._structure import beyond_boundary, closed_form, require_planar_xy
 from kinedyn.spatial import pose_inverse
 
 __all__ = ["ik_analytic", "AnalyticIKResult"]
@@ -432,7 +432,7 @@ def _unreachable(robot, s, status, gap, t) -> tuple[str, float]:
                 p = np.asarray(t, dtype=float)
                 where = str(np.round(p if p.ndim == 1 else p[:3, 3], 6).tolist())
             return (f"unreachable target: {where} is outside the workspace of "
-                    f"{robot.name!r} ({gap:.3g} m away)", gap)
+                    f"{robot.name!r}, {beyond_boundary(gap)}", gap)
         if kind == "planar3r":
             return (f"unreachable target: the pose puts the third joint outside the reach of "
                     f"the first two links ({gap:.3g} m away)", gap)

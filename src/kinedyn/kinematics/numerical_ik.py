@@ -42,7 +42,7 @@ from kinedyn.compiled import C_P, C_POINT, G_TOOL_P, compiled
 from kinedyn.errors import ShapeError
 from kinedyn.kinematics import _ik_kernels as K
 from kinedyn.kernels.algebra import all_finite
-from kinedyn.kinematics._structure import is_planar_xy, require_planar_xy
+from kinedyn.kinematics._structure import beyond_boundary, is_planar_xy, require_planar_xy
 
 __all__ = ["ik", "IKResult"]
 
@@ -286,7 +286,12 @@ def _message(robot, ok, it, at, pe, ae, q, mode, tol) -> str:
         what += f", rotation error {ae:.3g} rad"
     if sv[-1] < 1e-6 * max(sv[0], 1e-300):
         what += (f"; the closest configuration found is singular (smallest singular value "
-                 f"{sv[-1]:.2g}): the target is likely at or beyond the workspace boundary")
+                 f"{sv[-1]:.2g}): the target is likely ")
+        # At a singular closest point of a position target the error is the distance to
+        # the workspace boundary, the number ik_analytic's UnreachableError carries: said
+        # in the same words.
+        what += (f"unreachable, {beyond_boundary(pe)}" if mode != K.POSE else
+                 "at or beyond the workspace boundary")
     else:
         what += "; the target is likely unreachable (outside the workspace or the limits)"
     return what
