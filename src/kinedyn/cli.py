@@ -346,10 +346,14 @@ def cmd_ik(args) -> None:
         target = make_pose(rpy_to_matrix(np.deg2rad(rpy) if args.deg else rpy), pos)
     else:
         target = pos
+    # The start of the numerical solver; for --all, the solutions are ordered by their
+    # distance to it (nearest first).
+    q0 = None if args.q0 is None else _to_si(robot, _vector(args.q0, robot.n, "--q0"),
+                                             args.deg)
     if args.all:
-        _ik_all(args, robot, target)
+        _ik_all(args, robot, target, q0)
         return
-    res = kd.ik(robot, target, position_only=args.rpy is None, seed=args.seed,
+    res = kd.ik(robot, target, q0, position_only=args.rpy is None, seed=args.seed,
                 respect_limits=not args.no_limits)
     q = np.asarray(res.q)
     data = {"robot": robot.name, "base": robot.base_name, "tip": robot.tip_name,
@@ -365,9 +369,17 @@ def cmd_ik(args) -> None:
         raise CliError(f"ik found no solution for {robot.name}: {res.message}")
 
 
-def _ik_all(args, robot, target) -> None:
+def _ik_all(args, robot, target, q0=None) -> None:
     try:
-        every = kd.ik_analytic(robot, target, respect_limits=False)
+        every = kd.ik_analytic(robot, target, respect_limits=False, near=q0)
+    except kd.ModelError as exc:
+        # No closed form (or none for this model): the library points at kd.ik, which is
+        # this command without --all.
+        text = str(exc).replace("use kd.ik (numerical) instead", "drop --all to use the "
+                                "numerical solver")
+        if "drop --all" not in text:
+            text += " (drop --all to use the numerical solver)"
+        raise CliError(f"--all: {text}") from None
     except kd.ShapeError as exc:
         if args.rpy is None and exc.name == "target":
             raise CliError(f"--all for {robot.name} needs a full pose: add --rpy r p y "
@@ -377,7 +389,7 @@ def _ik_all(args, robot, target) -> None:
         sols, note = every, "joint limits ignored"
     else:
         try:
-            sols = kd.ik_analytic(robot, target)
+            sols = kd.ik_analytic(robot, target, near=q0)
         except kd.JointLimitError as exc:
             text = str(exc).replace("pass respect_limits=False", "pass --no-limits")
             if "--no-limits" not in text:
@@ -388,6 +400,9 @@ def _ik_all(args, robot, target) -> None:
     data = {"robot": robot.name, "base": robot.base_name, "tip": robot.tip_name,
             "solutions": sols.tolist(), "all_solutions": every.tolist(),
             "respect_limits": not args.no_limits}
+    if q0 is not None:
+        note += ", nearest --q0 first"
+        data["q0"] = q0.tolist()
     lines = [f"{robot.name}: {len(sols)} closed-form solution(s) [{_units(robot, args.deg)}]"
              f", {note}", f"{_frames(robot)}"]
     lines += [f"  {i + 1}: {_fmt(_from_si(robot, s, args.deg))}" for i, s in enumerate(sols)]
@@ -438,6 +453,20 @@ def cmd_derive(args) -> None:
     t0 = time.perf_counter()
     dyn = kd.symbolic.derive(robot, simplify=not args.no_simplify, snap=not args.no_snap)
     dt = time.perf_counter() - t0
+    if args.json:
+        # Expressions as sympy prints them, which sympy.sympify reads back; the symbols'
+        # names are those of q, qd and parameters.
+        text = lambda e: str(e)  # noqa: E731
+        data = {"robot": robot.name, "base": robot.base_name, "tip": robot.tip_name,
+                "n": dyn.n, "q": [text(x) for x in dyn.q], "qd": [text(x) for x in dyn.qd],
+                "parameters": [text(x) for x in dyn.parameters],
+                "M": [[text(dyn.M[i, j]) for j in range(dyn.n)] for i in range(dyn.n)],
+                "C": [[text(dyn.C[i, j]) for j in range(dyn.n)] for i in range(dyn.n)],
+                "g": [text(dyn.g[i]) for i in range(dyn.n)], "K": text(dyn.K),
+                "P": text(dyn.P), "L": text(dyn.L), "simplified": bool(dyn.simplified),
+                "latex": dyn.latex(steps=args.steps), "seconds": dt}
+        print(json.dumps(data, indent=2))
+        return
     if args.latex:
         print(dyn.latex(steps=args.steps))
         return
@@ -520,6 +549,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-limits", action="store_true",
                    help="ignore joint limits (keep solutions outside them)")
     s.add_argument("--seed", type=int, default=0, help="seed of the numerical solver")
+    s.add_argument("--q0", type=float, nargs="+", metavar="Q",
+                   help="start of the numerical solver [rad or m] ([deg] for revolute "
+                   "joints with --deg), one value per joint; with --all, the solutions "
+                   "are listed nearest it first")
     s.add_argument("--deg", action="store_true",
                    help="--rpy in degrees, and the revolute joints of the solutions printed "
                    "in degrees (prismatic ones in m)")

@@ -2,11 +2,14 @@
 function along the run (compiled RK4 at a sample rate), with an optional figure or animation."""
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
 
 CONTROLLERS = ("pd-gravity", "pd", "computed-torque", "pd-plus")
+TRACKING = ("computed-torque", "pd-plus")  # the laws that follow a reference
+PROFILES = ("quintic", "cubic", "lspb")  # --track: kinedyn.trajectory's rest-to-rest profiles
 
 
 def register(sub, model_arg) -> None:
@@ -17,13 +20,21 @@ def register(sub, model_arg) -> None:
                        "Default gains place each joint's poles near -OMEGA (Kp = w^2, Kd = 2 w, "
                        "times the mass matrix diagonal at --to except for computed torque).")
     model_arg(s)
-    s.add_argument("--controller", choices=CONTROLLERS, default="pd-gravity",
-                   help="the control law (default pd-gravity)")
+    s.add_argument("--controller", choices=CONTROLLERS,
+                   help="the control law (default pd-gravity; computed-torque with --track)")
     s.add_argument("--to", type=float, nargs="+", required=True, metavar="Q",
                    help="set point [rad or m], one value per joint")
     s.add_argument("--from", dest="start", type=float, nargs="+", metavar="Q",
                    help="initial configuration (default 0)")
     s.add_argument("--duration", type=float, default=3.0, help="simulated time [s] (default 3)")
+    s.add_argument("--track", choices=PROFILES,
+                   help="track a rest-to-rest reference of this profile from --from to --to "
+                   "lasting --duration (computed-torque or pd-plus; without it those laws "
+                   "follow a minimum-jerk path over the first half of the run)")
+    s.add_argument("--payload", type=float, nargs="+", metavar=("MASS", "COM"),
+                   help="a point payload of MASS [kg] fixed to the end effector, at COM x y z "
+                   "[m] in its frame (default 0 0 0); the model the controller uses "
+                   "carries it too (Robot.with_payload)")
     s.add_argument("--rate", type=float, default=1000.0,
                    help="integration rate [Hz] (default 1000)")
     s.add_argument("--omega", type=float, default=8.0,
@@ -42,6 +53,10 @@ def register(sub, model_arg) -> None:
                    help="write a figure (q, tau, V) to FILE; its extension names the format "
                    "(.png, .pdf, .svg, ...)")
     s.add_argument("--animate", metavar="FILE", help="write an animation (.gif or .html)")
+    s.add_argument("--csv", metavar="FILE",
+                   help="write the run to FILE as CSV: t, q1..qn, qd1.., qdd1.., tau1.., "
+                   "q_ref1.. (the reference), energy, V, Vdot, one line per sample "
+                   "(SimulationResult.to_csv)")
     s.add_argument("--frames", type=int, default=60,
                    help="frames of the animation (default 60)")
     s.set_defaults(fn=run)
@@ -64,6 +79,22 @@ def run(args) -> None:
     from kinedyn.control import PD, ComputedTorque, PDGravity, PDPlus, simulate
 
     robot = cli._robot_of(args)
+    payload = None
+    if args.payload is not None:
+        if len(args.payload) not in (1, 4):
+            raise cli.CliError(f"--payload takes MASS or MASS x y z, given {len(args.payload)} "
+                               "values")
+        mass, com = args.payload[0], (args.payload[1:] or [0.0, 0.0, 0.0])
+        try:
+            robot = robot.with_payload(mass, com)
+        except kd.ModelError as exc:
+            raise cli.CliError(f"--payload {' '.join(f'{v:g}' for v in args.payload)}: "
+                               f"{exc}") from None
+        payload = {"mass": mass, "com": list(com)}
+    controller = args.controller or ("computed-torque" if args.track else "pd-gravity")
+    if args.track and controller not in TRACKING:
+        raise cli.CliError(f"--track needs a controller that tracks a reference (--controller "
+                           f"{' or '.join(TRACKING)}); {controller} regulates to --to")
     n = robot.n
     goal = cli._vector(args.to, n, "--to")
     q0 = cli._vector(args.start, n, "--from")
@@ -88,22 +119,31 @@ def run(args) -> None:
         cli._figure_path(args.plot, "--plot")
     if args.animate and not args.animate.lower().endswith((".gif", ".html", ".htm")):
         raise cli.CliError(f"--animate writes .gif or .html files, given {args.animate!r}")
+    if args.csv:
+        folder = os.path.dirname(os.path.abspath(args.csv))
+        if not os.path.isdir(folder):
+            raise cli.CliError(f"--csv {args.csv!r}: no such directory {folder!r}")
+        if os.path.isdir(args.csv):
+            raise cli.CliError(f"--csv {args.csv!r} is a directory; give a file name")
     w = args.omega
     # Computed torque's gains act on accelerations (the loop is linearised); the others'
     # act on torques, so each joint's are scaled by its inertia to put its poles near -w.
-    m = np.ones(n) if args.controller == "computed-torque" else \
+    m = np.ones(n) if controller == "computed-torque" else \
         np.diag(kd.mass_matrix(robot, goal))
     Kp = _gain(args.kp, m * w**2, n, "--kp")
     Kd = _gain(args.kd, 2 * m * w, n, "--kd")
-    if args.controller == "pd-gravity":
+    ref = None
+    if controller == "pd-gravity":
         ctl = PDGravity(robot, Kp, Kd, goal)
-    elif args.controller == "pd":
+    elif controller == "pd":
         ctl = PD(robot, Kp, Kd, goal)
     else:
-        # Tracking laws follow a minimum-jerk path over the first half of the run.
-        ref = tj.minimum_jerk(q0, goal, args.duration / 2)
-        ctl = (ComputedTorque if args.controller == "computed-torque" else PDPlus)(robot, Kp,
-                                                                                Kd, ref)
+        # --track's profile over the run; else a minimum-jerk path over its first half
+        # (the arm then settles at the set point).
+        ref = getattr(tj, args.track)(q0, goal, args.duration) if args.track else \
+            tj.minimum_jerk(q0, goal, args.duration / 2)
+        ctl = (ComputedTorque if controller == "computed-torque" else PDPlus)(robot, Kp, Kd,
+                                                                             ref)
     t = np.linspace(0.0, args.duration, steps + 1)
     t0 = time.perf_counter()
     try:
@@ -120,7 +160,7 @@ def run(args) -> None:
     rise = float(np.max(np.diff(res.V[good]))) if good.size > 1 else float("nan")
     qf = res.q[good[-1]]
     err = goal - qf
-    data = {"robot": robot.name, "controller": args.controller, "success": bool(res.success),
+    data = {"robot": robot.name, "controller": controller, "success": bool(res.success),
             "message": res.message, "duration": args.duration, "rate": args.rate,
             "Kp": np.broadcast_to(ctl.Kp.diagonal(), (n,)).tolist(),
             "Kd": np.broadcast_to(ctl.Kd.diagonal(), (n,)).tolist(),
@@ -129,7 +169,7 @@ def run(args) -> None:
             "V_max_increase": rise, "energy_end": float(res.energy[good[-1]]),
             "seconds": elapsed, "codegen": bool(args.codegen)}
     verdict = "non-increasing" if rise <= 1e-9 * max(1.0, res.V[0]) else "INCREASED"
-    lines = [f"{robot.name}: {args.controller} from {cli._fmt(q0, 4)} to {cli._fmt(goal, 4)}, "
+    lines = [f"{robot.name}: {controller} from {cli._fmt(q0, 4)} to {cli._fmt(goal, 4)}, "
              f"{args.duration:g} s at {args.rate:g} Hz (compiled RK4"
              f"{', code generated for this robot' if args.codegen else ''}, {elapsed:.2f} s "
              "wall; the first run compiles)",
@@ -139,6 +179,18 @@ def run(args) -> None:
              f"  error q* - q = {cli._fmt(err)}  (norm {np.linalg.norm(err):.3g})",
              f"  V: {res.V[0]:.6g} -> {res.V[good[-1]]:.6g}; largest step-to-step increase "
              f"{rise:.3g} ({verdict})"]
+    if payload is not None:
+        data["payload"] = payload
+        lines.insert(1, f"  payload {payload['mass']:g} kg at {cli._fmt(payload['com'], 4)} m "
+                     f"in the {robot.tip_name!r} frame")
+    if args.track:
+        track_err = np.linalg.norm(ref.q(res.t[good]) - res.q[good], axis=-1)
+        data["track"] = args.track
+        data["tracking_error_max"] = float(np.max(track_err))
+        data["tracking_error_end"] = float(track_err[-1])
+        lines.append(f"  tracking a {args.track} profile over {args.duration:g} s: largest "
+                     f"error |q_ref - q| {np.max(track_err):.3g}, at the end "
+                     f"{track_err[-1]:.3g}")
     if args.joint_limits == "clamp":
         hit = [robot.joints[i].name for i in range(n)
                if np.any(res.q[:, i] <= robot.lower[i]) or np.any(res.q[:, i] >= robot.upper[i])]
@@ -146,7 +198,7 @@ def run(args) -> None:
         if hit:
             lines.append(f"  hard stops held joint{'s' * (len(hit) > 1)} {', '.join(hit)}: "
                          "their impulses are outside the Lyapunov proof, so V may rise")
-    if args.controller == "pd":
+    if controller == "pd":
         pred = ctl.q_des - ctl.equilibrium
         data["predicted_error"] = pred.tolist()
         lines.append(f"  PD alone stops short: predicted error Kp^-1 g(q_bar) = {cli._fmt(pred)}")
@@ -157,13 +209,17 @@ def run(args) -> None:
             from kinedyn import plot
             if what == "figure":
                 cli._save_figure(plot.summary(robot, res, title=f"{robot.name}, "
-                                              f"{args.controller}"), path, "--plot")
+                                              f"{controller}"), path, "--plot")
             else:
                 plot.animate(robot, res, path, max_frames=args.frames)
         except ImportError as exc:
             raise cli.CliError(str(exc)) from None
         data[what] = path
         lines.append(f"  {what} written to {path}")
+    if args.csv:
+        res.to_csv(args.csv)
+        data["csv"] = args.csv
+        lines.append(f"  run written to {args.csv} ({res.t.size} samples)")
     cli._emit(args, data, "\n".join(lines))
     if not res.success:
         raise SystemExit(1)
