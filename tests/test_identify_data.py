@@ -121,7 +121,8 @@ def test_time_and_q_only_runs_the_filtering_recipe(ur5, tmp_path, capsys):
     pre = d["preprocessing"]
     assert pre["cutoff"] == 10.0 and pre["order"] == 4 and pre["rate"] == pytest.approx(100)
     assert pre["dropped_each_end"] == 50 and pre["samples_read"] == 1000
-    assert d["samples"] == 900 and "central differences" in pre["derivative"]
+    assert pre["decimation"] == 5 and d["samples"] == 180  # range(50, 950, 5)
+    assert "central differences" in pre["derivative"]
     est, _ = estimate_of(d)
     # Approximate: the central differences' truncation error ((ω Δt)²/12 at the top harmonic,
     # 0.5 Hz: 8e-5 of qdd) and what is left of the edge transient bias the estimate; measured
@@ -129,10 +130,32 @@ def test_time_and_q_only_runs_the_filtering_recipe(ur5, tmp_path, capsys):
     assert np.linalg.norm(est - true) <= 1e-3 * np.linalg.norm(true)
     assert np.max(np.abs(est - true)) <= 1e-3 * np.max(np.abs(true))
     text = run(capsys, "identify", "ur5", "--data", path, "--cutoff", "5")[1]
-    assert "cut-off 5 Hz at 100 Hz sampling" in text and "100 samples dropped" in text
-    e = read_experiment(path, robot, cutoff=5.0, order=2, drop=7)
+    assert "cut-off 5 Hz at 100 Hz sampling" in text and "100 samples dropped at each end, " \
+        "then one in 10 kept (80 of 1000)" in text
+    e = read_experiment(path, robot, cutoff=5.0, order=2, drop=7, decimate=1)
     assert (e.preprocessing.order, e.preprocessing.dropped, e.samples) == (2, 7, 986)
     np.testing.assert_allclose(e.t, t[7:-7])
+    e = read_experiment(path, robot, decimate=3)
+    np.testing.assert_allclose(e.t, t[50:950:3])
+
+
+def test_time_and_q_only_with_noise_reports_honest_std(ur5, tmp_path, capsys):
+    # The filtered torque noise is correlated over rate / (2 cutoff) = 5 samples: counted as
+    # independent, the std were 2.5 times too small (RMS of error/std 2.5 over 8 seeds, up
+    # to 7); the default decimation keeps one sample in 5 and the RMS is 1.1 (what an
+    # honest std gives, up to the spread of 36 values). Judged by the RMS over the 36
+    # parameters rather than their maximum, which is 3.2 for this seed.
+    robot, bp, ex, true = ur5
+    t, q, _, _, tau = motion(ex, robot, RATE_FILTER)
+    tau = tau + np.random.default_rng(3).normal(0.0, 0.1, tau.shape)
+    path = write_csv(tmp_path / "tq_noisy.csv", by_index(t, q=q, tau=tau))
+    est, std = estimate_of(run_json(capsys, "identify", "ur5", "--data", path))
+    rms = lambda z: float(np.sqrt(np.mean(z ** 2)))  # noqa: E731
+    z = (est - true) / std
+    assert 0.6 <= rms(z) <= 1.5 and np.all(np.abs(z) <= 4.0), z
+    est1, std1 = estimate_of(run_json(capsys, "identify", "ur5", "--data", path,
+                                      "--decimate", "1"))
+    assert rms((est1 - true) / std1) > 2.0
 
 
 def test_out_file_reads_back(ur5, tmp_path, capsys):
@@ -304,7 +327,7 @@ def test_bad_time_and_too_few_samples(small, tmp_path, capsys):
                        r"frequency of the file's 20 Hz"),
                       (dict(cutoff=-1.0), "cutoff: "), (dict(cutoff=float("nan")), "cutoff: "),
                       (dict(order=0), "order: "), (dict(order=2.5), "order: "),
-                      (dict(drop=0), "drop: ")):
+                      (dict(drop=0), "drop: "), (dict(decimate=0), "decimate: ")):
         with pytest.raises(kd.ArgumentError, match=match):
             read_experiment(p, robot, **kw)
     assert "--cutoff: the cut-off must be in (0, 10) Hz" in cli_error(
@@ -328,6 +351,8 @@ def test_bad_options_and_estimate_files(small, tmp_path, capsys):
                                       "--columns", "q1=pos")
     assert "--noise sets the simulated experiment" in cli_error(
         capsys, "identify", "ur5", "--data", p, "--noise", "0.1")
+    assert "--decimate applies to --data only" in cli_error(capsys, "identify", "ur5",
+                                                            "--decimate", "2")
     assert "--cutoff applies to --data only" in cli_error(capsys, "identify", "ur5",
                                                           "--cutoff", "3")
     assert "--out" in cli_error(capsys, "identify", "ur5", "--data", p, "--out",

@@ -52,6 +52,10 @@ def register(sub, model_arg) -> None:
                    "tenth of the sampling rate)")
     s.add_argument("--filter-order", type=int, default=4, metavar="K",
                    help="with --data and no qd/qdd: the Butterworth order (default 4)")
+    s.add_argument("--decimate", type=int, metavar="K",
+                   help="with --data and no qd/qdd: keep one filtered sample in K (default "
+                   "rate / (2 cutoff), so that the std reported count the samples the "
+                   "filter leaves independent; 1: all)")
     s.add_argument("--out", metavar="FILE",
                    help="write the estimate as JSON (base parameters with names and std; "
                    "theta for --method physical), for 'kinedyn dynamics --params-file'")
@@ -62,7 +66,7 @@ def register(sub, model_arg) -> None:
 def run(args) -> None:
     if args.data is not None:
         return run_data(args)
-    for name in ("columns", "cutoff"):
+    for name in ("columns", "cutoff", "decimate"):
         if getattr(args, name) is not None:
             from kinedyn import cli
             raise cli.CliError(f"--{name} applies to --data only")
@@ -202,11 +206,12 @@ def run_data(args) -> None:
     robot = cli._robot_of(args)
     try:
         ex = read_experiment(args.data, robot, columns=_parse_columns(args.columns),
-                             cutoff=args.cutoff, order=args.filter_order)
+                             cutoff=args.cutoff, order=args.filter_order,
+                             decimate=args.decimate)
     except kd.ArgumentError as exc:
         # Said in the options typed: the library's argument names are not the CLI's.
         opt = {"path": "--data", "columns": "--columns", "cutoff": "--cutoff",
-               "order": "--filter-order"}.get(exc.name, exc.name)
+               "order": "--filter-order", "decimate": "--decimate"}.get(exc.name, exc.name)
         raise cli.CliError(f"{opt}: {str(exc).split(': ', 1)[1]}") from None
     n = robot.n
     cli._check_memory(8.0 * ex.samples * (5 * n + 10 * n * n),
@@ -227,7 +232,7 @@ def run_data(args) -> None:
                 "filter": pre.filter, "order": pre.order, "cutoff": pre.cutoff,
                 "rate": pre.rate, "derivative": pre.derivative,
                 "tau_filtered": pre.tau_filtered, "dropped_each_end": pre.dropped,
-                "samples_read": pre.samples_read},
+                "decimation": pre.decimation, "samples_read": pre.samples_read},
             "cond": res.cond, "success": bool(res.success), "message": res.message,
             "sigma": res.sigma.tolist(),
             "base_parameters": [{"name": n_, "estimate": float(b), "std": float(s)}

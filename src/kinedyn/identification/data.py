@@ -24,9 +24,13 @@ low-pass (``scipy.signal.butter`` of order ``order``, cut-off ``cutoff`` Hz, app
 and backwards by ``filtfilt``) on ``q`` and, with the same filter, on ``τ`` (Gautier's
 parallel filtering: both see the same attenuation), then second-order central differences
 of the filtered ``q`` (``q̇_k = (q_{k+1} − q_{k−1}) / 2Δt``, ``q̈_k = (q_{k+1} − 2 q_k +
-q_{k−1}) / Δt²``), and ``drop`` samples are removed at each end, where the filter's edge
-transients and the one-sided differences live. :attr:`Experiment.preprocessing` records what
-was done.
+q_{k−1}) / Δt²``), ``drop`` samples are removed at each end, where the filter's edge
+transients and the one-sided differences live, and one sample in ``decimate`` is kept. The
+decimation is what makes the reported standard deviations honest: the filtered noise is
+correlated over about ``rate / (2 cutoff)`` samples, and least squares counting each sample
+as independent reported std 2.5 times too small (measured on UR5, τ noise 0.1 N m at
+100 Hz, cut-off 10 Hz: RMS of error/std 2.5 over 8 seeds; 1.1 after keeping one sample in
+5). :attr:`Experiment.preprocessing` records what was done.
 """
 from __future__ import annotations
 
@@ -64,7 +68,9 @@ class Preprocessing:
         derivative: how ``q̇``, ``q̈`` were obtained from the filtered ``q``.
         tau_filtered: whether ``τ`` went through the same filter.
         dropped: samples removed at each end (so ``2 dropped`` in all).
-        samples_read: rows in the file; ``samples_read − 2 dropped`` remain.
+        decimation: one sample in ``decimation`` kept after that.
+        samples_read: rows in the file.
+        samples: rows kept, ``len(range(dropped, samples_read - dropped, decimation))``.
     """
 
     filter: str
@@ -74,13 +80,16 @@ class Preprocessing:
     derivative: str
     tau_filtered: bool
     dropped: int
+    decimation: int
     samples_read: int
+    samples: int
 
     def __str__(self) -> str:
         return (f"{self.filter} of order {self.order}, cut-off {self.cutoff:g} Hz at "
                 f"{self.rate:g} Hz sampling, on q{' and tau' if self.tau_filtered else ''}; "
-                f"qd, qdd by {self.derivative}; {self.dropped} samples dropped at each end "
-                f"({self.samples_read - 2 * self.dropped} of {self.samples_read} kept)")
+                f"qd, qdd by {self.derivative}; {self.dropped} samples dropped at each end, "
+                f"then one in {self.decimation} kept ({self.samples} of "
+                f"{self.samples_read})")
 
 
 @dataclass(frozen=True)
@@ -233,7 +242,7 @@ def _rate(t, path):
     return 1.0 / ((t[-1] - t[0]) / (t.size - 1))
 
 
-def _differentiate(q, tau, t, path, cutoff, order, drop, n_read):
+def _differentiate(q, tau, t, path, cutoff, order, drop, decimate, n_read):
     from scipy.signal import butter, filtfilt
 
     if t.size < 3:
@@ -258,6 +267,13 @@ def _differentiate(q, tau, t, path, cutoff, order, drop, n_read):
     if not (isinstance(drop, (int, np.integer)) and drop >= 1):
         raise ArgumentError("drop", drop, "must be an integer >= 1 (the end rows have only "
                             "one-sided differences)")
+    if decimate is None:
+        # The kept samples' Nyquist frequency at the cut-off: the filtered noise is then
+        # about white again at the rate kept.
+        decimate = max(1, math.floor(rate / (2.0 * cutoff)))
+    if not (isinstance(decimate, (int, np.integer)) and decimate >= 1):
+        raise ArgumentError("decimate", decimate, "must be an integer >= 1 (1: keep every "
+                            "sample)")
     b, a = butter(order, cutoff / nyquist)
     padlen = 3 * max(len(a), len(b))
     need = max(padlen + 1, 2 * drop + 3)
@@ -272,15 +288,16 @@ def _differentiate(q, tau, t, path, cutoff, order, drop, n_read):
     qdd = np.empty_like(qf)
     qd[1:-1] = (qf[2:] - qf[:-2]) / (2 * dt)
     qdd[1:-1] = (qf[2:] - 2 * qf[1:-1] + qf[:-2]) / dt ** 2
-    keep = slice(drop, t.size - drop)
+    keep = slice(drop, t.size - drop, decimate)
     pre = Preprocessing("butterworth, zero-phase (filtfilt)", int(order), float(cutoff),
                         float(rate), "second-order central differences", True, int(drop),
-                        n_read)
+                        int(decimate), n_read, len(range(t.size)[keep]))
     return qf[keep], qd[keep], qdd[keep], tauf[keep], t[keep], pre
 
 
 def read_experiment(path, robot, *, columns: dict | None = None, cutoff: float | None = None,
-                    order: int = 4, drop: int | None = None) -> Experiment:
+                    order: int = 4, drop: int | None = None,
+                    decimate: int | None = None) -> Experiment:
     """Read an identification experiment from a CSV or ``.npz`` file (see the module
     docstring for the column names).
 
@@ -297,6 +314,9 @@ def read_experiment(path, robot, *, columns: dict | None = None, cutoff: float |
             ``cutoff``; ``filtfilt`` doubles it).
         drop: samples removed at each end after filtering (default five cut-off periods,
             ``ceil(5 rate / cutoff)``).
+        decimate: keep one sample in ``decimate`` after filtering (default
+            ``floor(rate / (2 cutoff))``, 5 with the default cut-off: see the module
+            docstring for why; 1 keeps all).
 
     Returns:
         :class:`Experiment`.
@@ -305,7 +325,7 @@ def read_experiment(path, robot, *, columns: dict | None = None, cutoff: float |
         ArgumentError: naming ``path`` (unreadable file, missing column, a column for a
             joint the robot does not have, wrong array width, a non-finite or empty value,
             with its row and column; too few samples; ``t`` unsorted or non-uniform, with
-            its row), ``columns``, ``cutoff``, ``order`` or ``drop``.
+            its row), ``columns``, ``cutoff``, ``order``, ``drop`` or ``decimate``.
     """
     robot = as_robot(robot)
     path = Path(path)
@@ -359,7 +379,7 @@ def read_experiment(path, robot, *, columns: dict | None = None, cutoff: float |
                             f"column {tname!r}: the velocities and accelerations need one or "
                             "the other")
     q, qd, qdd, tau, t, pre = _differentiate(got["q"], got["tau"], t, path, cutoff, order,
-                                             drop, N)
+                                             drop, decimate, N)
     return Experiment(q, qd, qdd, tau, t, pre, str(path), used)
 
 
