@@ -202,6 +202,40 @@ def test_physical_out_gives_theta_for_with_inertial_parameters(ur5, tmp_path, ca
                                atol=1e-15)
 
 
+def test_simulated_experiment_writes_out_too(tmp_path, capsys):
+    out = tmp_path / "sim.json"
+    d = run_json(capsys, "identify", "planar2r", "--duration", "2", "--rate", "25",
+                 "--iterations", "0", "--harmonics", "2", "--noise", "0", "--out", str(out))
+    e = load_estimate(out)
+    assert d["out"] == str(out) and e.robot == "planar2r" and e.info["samples"] == 50
+    np.testing.assert_array_equal(e.theta_base, [r["estimate"] for r in d["base_parameters"]])
+    # noise-free: the least change of the model's own theta is no change
+    arm = kd.models.planar2r()
+    np.testing.assert_allclose(e.apply(arm).inertial_parameters(), arm.inertial_parameters(),
+                               atol=1e-9)
+
+
+def test_an_impossible_ols_theta_says_to_use_physical(tmp_path):
+    # planar2r's links are thin rods (a zero principal moment): any move of the unseen
+    # inertias from the least-norm correction makes one negative.
+    arm = kd.models.planar2r()
+    bp = base_parameters(arm)
+    beta = bp(arm.inertial_parameters())
+    rec = {"format": "kinedyn-estimate", "robot": "planar2r", "n": 2, "method": "ols",
+           "theta": None, "base_parameters": [
+               {"name": nm, "estimate": float(b) * (1.05 if k == 2 else 1.0), "std": 0.0}
+               for k, (nm, b) in enumerate(zip(bp.names, beta))]}
+    p = tmp_path / "e.json"
+    p.write_text(json.dumps(rec))
+    with pytest.raises(kd.ArgumentError, match=r"no physically possible link .*--method "
+                       "physical"):
+        load_estimate(p).apply(arm)
+    rec["base_parameters"][0]["name"] = "m1"  # a regrouping this robot does not have
+    p.write_text(json.dumps(rec))
+    with pytest.raises(kd.ArgumentError, match="base parameters are not the estimate's"):
+        load_estimate(p).full_theta(arm)
+
+
 # -- bad files -----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def small(ur5):

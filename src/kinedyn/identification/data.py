@@ -450,8 +450,9 @@ class Estimate:
             return as_robot(robot).with_inertial_parameters(theta)
         except ModelError as exc:
             raise ArgumentError("robot", self.robot, f"the {self.method} estimate gives no "
-                                f"physically possible link ({exc}); identify with method "
-                                "physical for a full consistent theta") from None
+                                f"physically possible link ({exc}); identify with "
+                                "method='physical' (kinedyn identify --method physical) for "
+                                "a full consistent theta") from None
 
 
 def estimate_record(result, robot, preprocessing: Preprocessing | None = None,
