@@ -33,7 +33,7 @@ FLOORS = [
     ("identification", "properties"),
     ("control",),
     ("plot",),
-    ("tour", "_selfbench"),
+    ("tour", "_selfbench", "_warmup"),
     ("cli", "commands", "__main__"),
 ]
 RANK = {group: k for k, groups in enumerate(FLOORS) for group in groups}
