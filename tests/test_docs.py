@@ -53,6 +53,7 @@ CMDS = [(p.name, c) for p in DOCS for c in commands(p)]
 def test_documented_commands_run(doc, line, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     argv = shlex.split(line)[1:]
-    if argv and argv[0] in ("bench", "tour"):
-        pytest.skip("timed elsewhere (tests/test_tour.py); bench only times")
+    if argv and argv[0] in ("bench", "tour", "warmup"):
+        pytest.skip("run elsewhere (tests/test_tour.py, tests/test_core_cache.py); bench "
+                    "only times")
     assert cli.main(argv) == 0, capsys.readouterr().err
