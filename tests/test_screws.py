@@ -12,7 +12,7 @@ import pytest
 import sympy as sp
 
 import kinedyn as kd
-from kinedyn.compiled import compiled
+from kinedyn.compiled import C_GEAR, compiled
 
 mr = pytest.importorskip("modern_robotics")
 
@@ -375,12 +375,15 @@ def test_helical_joint_is_not_wrapped_by_ik():
     assert res.success and res.q[0] == pytest.approx(4.0, abs=1e-9)
 
 
-@pytest.mark.parametrize("geared", [False, True])
-def test_generated_code_and_simulation_on_a_helical_chain(geared):
+@pytest.mark.slow
+def test_generated_code_and_simulation_on_a_helical_chain():
+    """One chain with helical, revolute, prismatic and geared joints (each generated loop
+    costs tens of seconds of compilation on a cold cache)."""
     from kinedyn.control import _codegen
     from kinedyn.dynamics import _kernels as DK
 
-    r, rng = _helical(11, geared=geared)
+    r, rng = _helical(11, geared=True)
+    assert "H" in r.kind_string and np.any(compiled(r).J[:, C_GEAR] != 1.0)
     c = compiled(r)
     gen = _codegen.dynamics_kernels(c.J, c.G, 0)
     n = r.n
@@ -405,10 +408,8 @@ def test_generated_code_and_simulation_on_a_helical_chain(geared):
     run = kd.simulate(r, q0, qd0, t, rtol=1e-10, atol=1e-12)
     E = kd.kinetic_energy(r, run.q, run.qd) + kd.potential_energy(r, run.q)
     assert np.max(np.abs(E - E[0])) < 1e-6 * max(1.0, abs(E[0]))
-    fixed = kd.simulate(r, q0, qd0, t, method="rk4", substeps=50)
-    gen_run = kd.simulate(r, q0, qd0, t, method="rk4", substeps=50, codegen=True)
-    _close(gen_run.q, fixed.q, "codegen simulate", 1e-10)
-    # and under a law whose model shares the plant's cos and sin (PD + gravity)
+    # the generated loop agrees with the generic one, under a law whose model shares the
+    # plant's cos and sin (PD + gravity)
     from kinedyn.control import PDGravity
 
     law = PDGravity(r, 20.0 * np.ones(n), 5.0 * np.ones(n), np.zeros(n))
