@@ -222,3 +222,38 @@ def test_branch_and_bound_spends_the_whole_budget_on_the_worst_boxes():
     assert not a.converged and not b.converged
     assert a.boxes == 1023 and 1023 < b.boxes <= 1800
     assert b.bound <= a.bound
+
+
+# -- the Lipschitz constants of C: k1 = k_c and k2 -------------------------------------------
+def test_planar2r_k2_equals_k_c_and_bounds_the_lipschitz_inequality():
+    # planar2r's Christoffel symbols are sin(q2) Gamma0, so dGamma/dq = cos(q2) Gamma0 (x) e2
+    # and k2 = sup |cos q2| ||Gamma0|| = ||Gamma0|| = k_c
+    arm = kd.models.planar2r()
+    rep = certify(arm, samples=128, seed=6, boxes=600)
+    e4 = rep[4]
+    assert e4.estimate["k2"] == pytest.approx(e4.estimate["k_c"], rel=1e-6)
+    # (the unfoldings bound the 4-tensor norm: 6 % above it here, the gap of the unfoldings
+    # of Gamma0 over its norm)
+    assert e4.estimate["k2"] <= e4.bound["k2"] <= 1.1 * e4.estimate["k2"]
+    assert "k1 = k_c" in e4.name and "k2" in e4.note
+    rng = np.random.default_rng(8)
+    x, y = rng.uniform(-np.pi, np.pi, (2, 500, 2))
+    z, v, w = rng.standard_normal((3, 500, 2))
+    lhs = np.linalg.norm(np.einsum("bij,bj->bi", kd.coriolis_matrix(arm, x, z), w)
+                         - np.einsum("bij,bj->bi", kd.coriolis_matrix(arm, y, v), w), axis=1)
+    nz = lambda a: np.linalg.norm(a, axis=1)  # noqa: E731
+    rhs = (e4.bound["k_c"] * nz(z - v) * nz(w) + e4.bound["k2"] * nz(x - y) * nz(w) * nz(z))
+    assert np.all(lhs <= rhs)
+
+
+def test_k2_of_a_spatial_arm_dominates_finite_differences():
+    import importlib
+
+    C = importlib.import_module("kinedyn.properties.certify")
+    arm = limited(kd.models.planar2r(), BOX)
+    q = np.random.default_rng(3).uniform(*np.array(BOX).T, (64, 2))
+    T = C._christoffel_derivative(arm, q)
+    k2 = B.tensor4_norm_lower(T)
+    # the lower value is attained: at most the largest unfolding norm, at least any entry
+    assert np.all(k2 <= B.FUNCTIONALS["t4norm"][1](T, 4).min(-1) * (1 + 1e-9))
+    assert np.all(k2 >= np.abs(T).reshape(64, -1).max(1) * (1 - 1e-9))

@@ -175,6 +175,7 @@ def test_branch_and_bound_never_worse_with_a_larger_budget(name):
     polys = C._models(arm)
     q = np.random.default_rng(0).uniform(-np.pi, np.pi, (256, n))
     vals = C._quantities(arm, q)
+    vals["k2"] = C._quantity(arm, "k2", q)  # (certify estimates it on a few samples only)
     for key, (src, fname, _) in C._PLAN.items():
         factor = float(n ** C._BOOK[key][1]) if key in C._BOOK else 1.0
         est = float(vals[key].min() if key == "alpha" else vals[key].max())

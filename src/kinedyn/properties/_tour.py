@@ -42,7 +42,9 @@ def tour_section() -> str:
     b = 1.0 * 0.5 * 9.81
     lines = [head, f"planar2r ({rep.seconds:.1f} s, over the {rep.domain}): holds: {rep.holds} "
              f"({_verdicts(rep)})"]
-    lines += [_line(rep, k) for k in ("alpha", "beta", "k_M", "k_c", "k", "k_g")]
+    lines += [_line(rep, k) for k in ("alpha", "beta", "k_M", "k_c", "k2", "k", "k_g")]
+    lines.append("    (k2: ||C(x, z) w - C(y, v) w|| <= k_c ||z - v|| ||w|| + k2 ||x - y|| ||w|| "
+                 "||z||)")
     lines.append(f"    SPEC closed form: k = sqrt((a + b)^2 + b^2) = {np.hypot(a + b, b):.6g}; "
                  f"the book's beta_book = {rep[2].estimate['beta_book']:.4g}, "
                  f"k_c_book = {rep[4].estimate['k_c_book']:.4g} "

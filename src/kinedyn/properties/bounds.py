@@ -62,7 +62,7 @@ import numpy as np
 from kinedyn.errors import ArgumentError, ModelError
 
 __all__ = ["TrigPoly", "fit", "Functional", "FUNCTIONALS", "branch_and_bound", "BoundResult",
-           "tensor_norm_lower"]
+           "tensor_norm_lower", "tensor4_norm_lower"]
 
 _POLYGON = 512  # vertices of the polygon around the unit circle (n = 2): 1/cos(pi/512) - 1 = 2e-5
 
@@ -269,6 +269,16 @@ def _f_tnorm(X):
     return np.concatenate([u1, u2, u3], -1)
 
 
+def _f_t4norm(X):
+    """Upper bounds of ``sup_{|w|=|z|=|d|=1} ||sum_jil X[..., :, j, i, l] w_j z_i d_l||``:
+    the spectral norms of the four unfoldings ``n x n^3`` (each at least the tensor norm,
+    ``w (x) z (x) d`` being a unit vector of ``R^{n^3}``)."""
+    n = X.shape[-1]
+    b = X.shape[:-4]
+    outs = [_norm2(np.moveaxis(X, -4 + a, -4).reshape(b + (n, n ** 3))) for a in range(4)]
+    return np.concatenate(outs, -1)
+
+
 def _maxabs(factor):
     def f(X, ndim):
         return factor * np.abs(X.reshape(X.shape[:X.ndim - ndim] + (-1,))).max(-1)[..., None]
@@ -282,6 +292,7 @@ FUNCTIONALS = {
     "mnorm": (Functional("mnorm", 1.0, True), lambda X, nd: _f_mnorm(X)),
     "tnorm": (Functional("tnorm", 1.0 / np.cos(np.pi / _POLYGON), False),
               lambda X, nd: _f_tnorm(X)),
+    "t4norm": (Functional("t4norm", 1.0, False), lambda X, nd: _f_t4norm(X)),
 }
 
 
@@ -330,6 +341,41 @@ def tensor_norm_lower(X: np.ndarray, iters: int = 40) -> tuple[np.ndarray, np.nd
     A = (Xv @ x[:, :, None]).reshape(-1, n, n)
     val = np.linalg.svd(A, compute_uv=False)[..., 0]
     return val.reshape(lead), x.reshape(lead + (n,))
+
+
+def _contract(T: np.ndarray, vecs: list, keep: int) -> np.ndarray:
+    """``T`` ``(b, n, n, n, n)`` contracted with ``vecs[a]`` ``(b, n)`` on every axis ``a`` but
+    ``keep`` → ``(b, n)`` (matrix products: a four-operand einsum is far slower)."""
+    X = np.moveaxis(T, 1 + keep, 1)
+    for a in reversed([a for a in range(4) if a != keep]):  # the last remaining axis first
+        v = vecs[a]
+        X = np.matmul(X, v.reshape((len(v),) + (1,) * (X.ndim - 3) + (-1, 1)))[..., 0]
+    return X
+
+
+def tensor4_norm_lower(X: np.ndarray, iters: int = 30) -> np.ndarray:
+    """``||sum_jil X[..., :, j, i, l] w_j z_i d_l||`` at unit ``w, z, d`` found by alternating
+    maximisation (a value attained, so a lower bound of the 4-tensor's norm).
+
+    ``X`` ``(..., n, n, n, n)`` → ``(...)``."""
+    n = X.shape[-1]
+    lead = X.shape[:-4]
+    T = X.reshape((-1, n, n, n, n))
+    unit = lambda y: y / np.maximum(np.linalg.norm(y, axis=-1, keepdims=True), 1e-300)  # noqa: E731
+    # start from the leading right singular vector of the output unfolding, split per axis
+    Y = T.reshape(len(T), n, n ** 3)
+    v = np.linalg.eigh(np.swapaxes(Y, -1, -2) @ Y)[1][..., :, -1].reshape(-1, n, n, n)
+    vecs = [None] + [unit(np.abs(v).sum(axis=ax) + 1e-3) for ax in ((2, 3), (1, 3), (1, 2))]
+    last = None
+    for it in range(iters):
+        vecs[0] = unit(_contract(T, vecs, 0))
+        for a in (1, 2, 3):
+            vecs[a] = unit(_contract(T, vecs, a))
+        now = np.linalg.norm(_contract(T, vecs, 0), axis=-1)
+        if last is not None and np.all(now - last <= 1e-14 * np.maximum(now, 1e-300)):
+            break  # the form's value has stopped growing
+        last = now
+    return np.linalg.norm(_contract(T, vecs, 0), axis=-1).reshape(lead)
 
 
 # -- branch and bound ------------------------------------------------------------------------

@@ -28,6 +28,7 @@ DEFAULT_SAMPLES = 4096
 DEFAULT_BOXES = 15000
 _CHUNK = 512          # configurations per chunk of the sampling pass
 _REFINE_STARTS = 2    # best samples each constant is refined from
+_K2_SAMPLES = 256     # samples the estimate of k2 starts from (each costs 2 n dM/dq)
 # Without a rigorous proof, M counts as singular (property 1 fails) where a sampled
 # lambda_min(M) <= _SINGULAR_RTOL lambda_max(M): the eigenvalues of the computed M carry an
 # error of a few eps lambda_max (CRBA's round-off, then eigvalsh, both backward stable), so
@@ -43,6 +44,26 @@ def _christoffel(D: np.ndarray) -> np.ndarray:
     """``Gamma[..., k, j, i] = 1/2 (D[k, j, i] + D[k, i, j] - D[i, j, k])`` from
     ``D[..., a, b, c] = dM_ab/dq_c``, so that ``C(q, x) = sum_i x_i Gamma[..., :, :, i]``."""
     return 0.5 * (D + np.swapaxes(D, -1, -2) - np.swapaxes(D, -3, -1))
+
+
+_FD_STEP = 1e-4  # [rad or m] central differences of the Christoffel symbols (error ~ h^2)
+
+
+def _christoffel_derivative(robot, q: np.ndarray) -> np.ndarray:
+    """``T[..., a, j, i, l] = d Gamma[..., a, j, i] / dq_l`` at ``q`` ``(B, n)``, by central
+    differences of the kernels' ``mass_matrix_derivatives`` (an estimate: the rigorous bound
+    differentiates the exact expansion instead)."""
+    from kinedyn.dynamics.derivatives import mass_matrix_derivatives
+
+    n = robot.n
+    out = np.empty(q.shape[:1] + (n, n, n, n))
+    for ell in range(n):
+        e = np.zeros(n)
+        e[ell] = _FD_STEP
+        gp, gm = (_christoffel(np.moveaxis(mass_matrix_derivatives(robot, q + s * e), -3, -1))
+                  for s in (1.0, -1.0))
+        out[..., ell] = (gp - gm) / (2 * _FD_STEP)
+    return out
 
 
 def _flat(X):
@@ -66,6 +87,8 @@ def _quantity(robot, key: str, q: np.ndarray) -> np.ndarray:
         return n * n * _flat(T) if key.endswith("book") else B.tensor_norm_lower(T)[0]
     if key == "k":
         return np.linalg.norm(kd.gravity_vector(robot, q), axis=1)
+    if key == "k2":
+        return B.tensor4_norm_lower(_christoffel_derivative(robot, q))
     Dg = gravity_jacobian(robot, q)
     return n * _flat(Dg) if key == "k_g_book" else np.linalg.svd(Dg, compute_uv=False)[:, 0]
 
@@ -276,11 +299,16 @@ def _refine(robot, dom, key, q0s, sign) -> tuple[float, np.ndarray]:
 
 def _estimates(robot, dom, vals, pts) -> tuple[dict, dict]:
     est, worst = {}, {}
-    keys = ["alpha", "beta", "k_M", "k_c", "k", "k_g", *_BOOK]
+    keys = ["alpha", "beta", "k_M", "k_c", "k", "k_g", "k2", *_BOOK]
     for key in keys:
         sign = -1.0 if key == "alpha" else 1.0
-        order = np.argsort(-sign * vals[key])[:_REFINE_STARTS]
-        v, q = _refine(robot, dom, key, pts["q"][order], sign)
+        if key == "k2":  # (2 n derivative evaluations per sample: on the first few only)
+            qs = pts["q"][:_K2_SAMPLES]
+            order = np.argsort(-_quantity(robot, "k2", qs))[:_REFINE_STARTS]
+            v, q = _refine(robot, dom, key, qs[order], sign)
+        else:
+            order = np.argsort(-sign * vals[key])[:_REFINE_STARTS]
+            v, q = _refine(robot, dom, key, pts["q"][order], sign)
         est[key] = v
         worst[key] = {"q": q.tolist(), "value": v}
     i = int(np.argmax(vals["symmetry_residual"]))
@@ -296,14 +324,14 @@ def _estimates(robot, dom, vals, pts) -> tuple[dict, dict]:
 
 
 def _models(robot):
-    """The exact Fourier expansions: M, dM/dq, Christoffel symbols, g, dg/dq."""
+    """The exact Fourier expansions: M, dM/dq, Christoffel symbols and their dq, g, dg/dq."""
     n = robot.n
     PM = B.fit(lambda Q: kd.mass_matrix(robot, Q), n, range(1, n), 2, (n, n))
     PD = PM.derivative()
     PG = PD.map(_christoffel, (n, n, n))
     Pg = B.fit(lambda Q: kd.gravity_vector(robot, Q), n, range(n), 1, (n,))
     PDg = Pg.derivative()
-    return {"M": PM, "D": PD, "G": PG, "g": Pg, "Dg": PDg}
+    return {"M": PM, "D": PD, "G": PG, "dG": PG.derivative(), "g": Pg, "Dg": PDg}
 
 
 # constant -> (expansion, functional, weight of the box budget)
@@ -313,7 +341,7 @@ _PLAN = {"beta": ("M", "lmax", 1.0), "alpha": ("M", "neg_lmin", 0.1),
          "k_M": ("D", "tnorm", 0.3), "k_c": ("G", "tnorm", 0.3), "k": ("g", "vnorm", 1.0),
          "k_g": ("Dg", "mnorm", 1.0), "beta_book": ("M", "maxabs", 0.3),
          "k_M_book": ("D", "maxabs", 0.1), "k_c_book": ("G", "maxabs", 0.1),
-         "k_g_book": ("Dg", "maxabs", 0.5)}
+         "k_g_book": ("Dg", "maxabs", 0.5), "k2": ("dG", "t4norm", 0.05)}
 
 
 _ALPHA_SCALED = 1.0  # weight of the box budget of alpha's scaled, shifted route
@@ -599,13 +627,16 @@ def _entries(robot, dom, vals, est, worst, bnd, info) -> list[PropertyEntry]:
         ok3, note3 = False, "not checked"
     e3 = PropertyEntry(3, "Mdot - 2C skew-symmetric", verdict(ok3, False), "sampled",
                        pick("skew_residual"), None, pickw("skew_residual"), note3)
-    keys4 = ("k_c", "k_c_book")
-    e4 = PropertyEntry(4, "||C(q, x) y|| <= k_c ||x|| ||y||" + box,
+    keys4 = ("k_c", "k_c_book", "k2")
+    e4 = PropertyEntry(4, "||C(q, x) y|| <= k_c ||x|| ||y||, C Lipschitz (k1 = k_c, k2)" + box,
                        verdict(np.isfinite(est["k_c"]) and consistent(*keys4), finite("k_c")),
                        "bound" if bnd is not None else "sampled", pick(*keys4), pickb(*keys4),
                        pickw(*keys4),
                        "k_c = sup_q sup_|x|=1 ||C(q, x)||_2 (Christoffel C); k_c_book = "
-                       "n^2 max|C_kij| over the Christoffel symbols")
+                       "n^2 max|C_kij| over the Christoffel symbols; ||C(x, z) w - C(y, v) w||"
+                       " <= k1 ||z - v|| ||w|| + k2 ||x - y|| ||w|| ||z|| with k1 = k_c (C is "
+                       "linear in z) and k2 = sup_q of the norm of the 4-tensor dC_kij/dq_l "
+                       "(its estimate by central differences of the kernels)")
     keys5 = ("k", "k_g", "k_g_book")
     e5 = PropertyEntry(5, "||g(q)|| <= k, g Lipschitz (k_g)" + box,
                        verdict(np.isfinite(est["k"]) and consistent(*keys5),
