@@ -109,19 +109,24 @@ def _floor(robot, steps: int, generated: bool = False) -> dict:
     return out
 
 
-def run(quick: bool = False) -> list[dict]:
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-    from pin_oracle import to_pinocchio  # imports pinocchio: no anchor, no benchmark
-
-    robot = kd.models.load("puma560")
+def _rigid_pin_and_gains(robot, to_pinocchio):
+    """Pinocchio's model and data of ``robot`` as rigid bodies, the diagonal of M at 0, and
+    PD gains scaled by it (poles near -8 rad/s)."""
     model, _ = to_pinocchio(robot)
     # The rigid-body model on both sides: the oracle copies the joints' rotor inertias into
     # Pinocchio's armature, which pin.aba always includes (kinedyn only with armature=True).
     model.armature = np.zeros(robot.n)
     model.damping = np.zeros(robot.n)
-    data = model.createData()
     m = np.diag(kd.mass_matrix(robot, np.zeros(robot.n)))
-    Kp, Kd = m * 64.0, m * 16.0
+    return model, model.createData(), m, m * 64.0, m * 16.0
+
+
+def run(quick: bool = False) -> list[dict]:
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    from pin_oracle import to_pinocchio  # imports pinocchio: no anchor, no benchmark
+
+    robot = kd.models.load("puma560")
+    model, data, m, Kp, Kd = _rigid_pin_and_gains(robot, to_pinocchio)
     q_des = np.array([0.3, 0.6, -1.0, 0.2, 0.5, 0.1])
     ctl = PDGravity(robot, Kp, Kd, q_des)
     t_end = 1.0 if quick else T_END
@@ -218,12 +223,7 @@ def _default_call(name: str, to_pinocchio) -> list[dict]:
     after a first long run or ``codegen=True``), and cold in this process for the generic
     loop, against the Python RK4 loop over Pinocchio."""
     robot = kd.models.load(name)
-    model, _ = to_pinocchio(robot)
-    model.armature = np.zeros(robot.n)
-    model.damping = np.zeros(robot.n)
-    data = model.createData()
-    m = np.diag(kd.mass_matrix(robot, np.zeros(robot.n)))
-    Kp, Kd = m * 64.0, m * 16.0
+    model, data, m, Kp, Kd = _rigid_pin_and_gains(robot, to_pinocchio)
     q_des = np.linspace(0.3, -0.3, robot.n)
     ctl = PDGravity(robot, Kp, Kd, q_des)
     t = np.linspace(0.0, 2.0, 2001)

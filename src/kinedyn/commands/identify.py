@@ -78,7 +78,6 @@ def run(args) -> None:
     import kinedyn as kd
     from kinedyn import cli
     from kinedyn.identification import base_parameters, fourier_excitation, identify
-    from kinedyn.identification.physical import pseudo_inertia_eigenvalues
 
     for name, value, low in (("--noise", args.noise, 0), ("--duration", args.duration, None),
                              ("--rate", args.rate, None), ("--period", args.period, None),
@@ -149,12 +148,7 @@ def run(args) -> None:
              f"noise estimated per joint [N m or N]: {cli._fmt(res.sigma, 4)}",
              f"{100 * data['within_2std']:.0f} % of the estimates within 2 std of the truth; "
              f"held-out torques predicted to {100 * pred_err:.3g} % (relative, 2-norm)"]
-    if res.theta is not None:
-        eig = pseudo_inertia_eigenvalues(res.theta, robot.n)
-        data["theta"] = res.theta.tolist()
-        data["min_pseudo_inertia_eigenvalue"] = float(eig.min())
-        lines.append(f"physically consistent: smallest pseudo-inertia eigenvalue "
-                     f"{eig.min():.3g} (every link's LMI holds)")
+    _physical(res, robot, data, lines)
     _write_out(args, res, robot, None, None, data, lines)
     cli._emit(args, data, "\n".join(lines))
     if not res.success:
@@ -197,7 +191,6 @@ def run_data(args) -> None:
     from kinedyn import cli
     from kinedyn.identification import base_parameters, identify
     from kinedyn.identification.data import read_experiment
-    from kinedyn.identification.physical import pseudo_inertia_eigenvalues
 
     given = [f"--{k}" for k in SIMULATION if getattr(args, k) is not None]
     if given:
@@ -241,13 +234,21 @@ def run_data(args) -> None:
              ("q, qd, qdd and tau as given" if pre is None else f"preprocessing: {pre}"),
              f"{bp.rank} base parameters of {bp.size}; method {res.method}: {res.message}",
              res.table(), f"noise estimated per joint [N m or N]: {cli._fmt(res.sigma, 4)}"]
-    if res.theta is not None:
-        eig = pseudo_inertia_eigenvalues(res.theta, robot.n)
-        data["theta"] = res.theta.tolist()
-        data["min_pseudo_inertia_eigenvalue"] = float(eig.min())
-        lines.append(f"physically consistent: smallest pseudo-inertia eigenvalue "
-                     f"{eig.min():.3g} (every link's LMI holds)")
+    _physical(res, robot, data, lines)
     _write_out(args, res, robot, pre, args.data, data, lines)
     cli._emit(args, data, "\n".join(lines))
     if not res.success:
         raise SystemExit(1)
+
+
+def _physical(res, robot, data: dict, lines: list) -> None:
+    """A physical fit's full theta and its consistency, into the JSON and the text."""
+    from kinedyn.identification.physical import pseudo_inertia_eigenvalues
+
+    if res.theta is None:
+        return
+    eig = pseudo_inertia_eigenvalues(res.theta, robot.n)
+    data["theta"] = res.theta.tolist()
+    data["min_pseudo_inertia_eigenvalue"] = float(eig.min())
+    lines.append(f"physically consistent: smallest pseudo-inertia eigenvalue "
+                 f"{eig.min():.3g} (every link's LMI holds)")
