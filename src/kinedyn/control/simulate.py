@@ -132,11 +132,12 @@ class SimulationResult:
         T, n = self.t.size, self.q.shape[-1]
         runs = f"{ok.size} runs, {int(ok.sum())} succeeded" if self.q.ndim == 3 else (
             "success" if ok.all() else "failed")
-        loop = ", generated code" if self.codegen else ""
-        title = (f"SimulationResult ({runs}): {self.method or 'simulation'}{loop}, {T} samples, "
+        title = (f"SimulationResult ({runs}): {self.method or 'simulation'}, {T} samples, "
                  f"t = {self.t[0]:.4g} .. {self.t[-1]:.4g} s, {n} joints")
         msg = self.message if isinstance(self.message, str) else np.ravel(self.message)[0]
         rows = [("message", msg)]
+        if self.codegen:
+            rows.append(("loop", "code generated for this robot and law"))
         if self.q.ndim == 2:
             rows += [("q(end)", s.vec(self.q[-1])), ("qd(end)", s.vec(self.qd[-1])),
                      ("energy", s.span(self.energy, "J"))]
