@@ -261,7 +261,8 @@ def test_one_law_loop_equals_the_loop_of_every_law(law, limits, monkeypatch):
 
     ctl = LAWS[law](ARM, np.array([0.5, -0.4]))
     t = np.linspace(0.0, 1.5, 31)
-    kw = dict(method="rk4", substeps=10, tau=[0.3, -0.2], joint_limits=limits)
+    kw = dict(method="rk4", substeps=10, tau=[0.3, -0.2], joint_limits=limits,
+              codegen=False)  # the generic loop, whatever the disk cache holds
     one = simulate(ARM, [0.1, 0.2], [0.0, 0.3], t, ctl, **kw)
     code = 0 if ctl is None else ctl.code
     assert _codegen.law_kernel(code, limits == "clamp") is not CK.simulate_rows
@@ -297,6 +298,10 @@ def test_one_law_loop_holds_one_law_and_falls_back_without_a_cache(monkeypatch):
     monkeypatch.setattr(_codegen, "_loops", {})
     monkeypatch.setattr(_codegen, "load", no_cache)
     assert _codegen.law_kernel(CK.PD_GRAVITY, False) is CK.simulate_rows
+    # and codegen="auto" (the default) finds nothing compiled and runs the generic loop
+    ctl = PDGravity(ARM, [50.0, 30.0], [10.0, 6.0], [0.3, 0.2])
+    res = simulate(ARM, [0.1, 0.2], [0.0, 0.0], np.linspace(0.0, 0.2, 21), ctl, method="rk4")
+    assert res.success and not res.codegen
 
 
 @pytest.mark.slow  # the code-generation matrix

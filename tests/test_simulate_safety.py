@@ -41,7 +41,7 @@ def test_monte_carlo_stops_and_clamps_each_robot_at_its_own_limits():
                              joint_limits="clamp")
             for b, r in enumerate(robots):
                 alone = simulate(r, [0.0, 0.0], [0.0, 0.0], t, method=method,
-                                 joint_limits="stop")
+                                 joint_limits="stop", codegen=False)  # the stack's loop
                 assert bool(stop.success[b]) == alone.success
                 np.testing.assert_array_equal(stop.q[b], alone.q)
                 lo = clamp.q[b, :, 0].min()
@@ -52,7 +52,7 @@ def test_monte_carlo_stops_and_clamps_each_robot_at_its_own_limits():
                     assert stop.success[b] and np.all(np.isfinite(stop.q[b]))
                     assert lo < -0.8  # it fell past the other robot's stop
                 alone = simulate(r, [0.0, 0.0], [0.0, 0.0], t, method=method,
-                                 joint_limits="clamp")
+                                 joint_limits="clamp", codegen=False)
                 np.testing.assert_array_equal(clamp.q[b], alone.q)
 
 
@@ -178,13 +178,13 @@ def test_ctrl_c_stops_the_compiled_loop_at_its_next_chunk(monkeypatch):
     monkeypatch.setattr(_codegen, "law_kernel", law_kernel)
     monkeypatch.setattr(SIM, "CHUNK_STEPS", 16)
     t = np.linspace(0.0, 1.0, 101)
-    res = simulate(ARM, [0.1, 0.2], [0.0, 0.0], t, method="rk4")
+    res = simulate(ARM, [0.1, 0.2], [0.0, 0.0], t, method="rk4", codegen=False)
     assert len(calls) == 1  # one chunk ran, the next did not start
     assert not res.success and "interrupted (KeyboardInterrupt) at t = 0.15 s" in res.message
     assert np.all(np.isfinite(res.q[:16])) and np.all(np.isnan(res.q[16:]))
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     monkeypatch.undo()
-    full = simulate(ARM, [0.1, 0.2], [0.0, 0.0], t, method="rk4")
+    full = simulate(ARM, [0.1, 0.2], [0.0, 0.0], t, method="rk4", codegen=False)
     np.testing.assert_array_equal(res.q[:16], full.q[:16])
 
 

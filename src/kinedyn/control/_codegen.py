@@ -222,12 +222,12 @@ def simulate_kernel_is_compiled(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool
     cache entry is read, nothing is compiled."""
     from kinedyn.kernels._jit import ensure_cache
 
-    loop = simulate_kernel(J, G, flags, Jc, Gc, ctrl, clamp)
-    if loop.overloads:
-        return True
     try:
+        loop = simulate_kernel(J, G, flags, Jc, Gc, ctrl, clamp)
+        if loop.overloads:
+            return True
         return bool(ensure_cache(loop)._cache_file._load_index())
-    except Exception:  # no disk cache (a read-only install): not compiled
+    except Exception:  # nowhere to write generated code, or no disk cache: not compiled
         return False
 
 

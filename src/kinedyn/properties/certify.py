@@ -471,7 +471,7 @@ def certify(robot, *, samples: int = DEFAULT_SAMPLES, seed: int | None = None,
     >>> from kinedyn.properties import certify
     >>> rep = certify(kd.models.planar2r(), samples=256, seed=1)
     >>> rep.holds, rep[2].method
-    (True, 'bound')
+    ('sampled', 'bound')
     >>> bool(rep[2].bound["alpha"] <= rep[2].estimate["alpha"] <= rep[2].estimate["beta"]
     ...      <= rep[2].bound["beta"])
     True
