@@ -8,6 +8,8 @@ from kinedyn.properties.certify import certify
 
 __all__ = ["tour_section"]
 
+BOXES = 300  # puma560's branch-and-bound budget per constant in the tour
+
 
 def _line(rep, key) -> str:
     for e in rep.properties:
@@ -52,8 +54,10 @@ def tour_section() -> str:
     lines.append(f"    Mdot - 2C skew: max |N + N^T| = {rep[3].estimate['skew_residual']:.2g}; "
                  f"Y theta = tau to {rep[6].estimate['regressor_residual']:.2g}")
     puma = kd.models.load("puma560")
-    rp = certify(puma, samples=1024, seed=0, boxes=1500)
-    lines.append(f"puma560 ({rp.seconds:.1f} s, 1024 samples, 1500 boxes per constant, over "
+    # A small budget: branch and bound now spends all of it, and 1500 boxes took over
+    # three minutes of a first tour (the bounds' gaps are printed as they are).
+    rp = certify(puma, samples=1024, seed=0, boxes=BOXES)
+    lines.append(f"puma560 ({rp.seconds:.1f} s, 1024 samples, {BOXES} boxes per constant, over "
                  f"the joint-limit box): holds: {rp.holds} ({_verdicts(rp)})")
     lines += [_line(rp, k) for k in ("alpha", "beta", "k_M", "k_c", "k", "k_g")]
     if rp[1].holds != "proved":
