@@ -1,6 +1,9 @@
 """Timing helpers shared by the benchmark modules. Timings live here, never in tests."""
 from __future__ import annotations
 
+import contextlib
+import os
+
 import kinedyn as kd
 from kinedyn._selfbench import best_us  # noqa: F401  (one timing loop for both)
 
@@ -53,3 +56,37 @@ def pinocchio_cases(robots: dict, quick: bool):
         Q = rng.uniform(-np.pi, np.pi, (batch, robot.n))
         Qd, Qdd = rng.normal(size=(2, batch, robot.n))
         yield name, robot, model, model.createData(), batch, Q, Qd, Qdd
+
+
+def alternate(fns: dict, rounds: int = 9, number: int = 3) -> dict:
+    """Best-of-``rounds`` mean time of one call of each of ``fns`` (``label: fn``), in
+    microseconds, measured in turn: each round times ``number`` calls of every function,
+    one function after the other, so that a drift of the machine's load (other processes,
+    clock) reaches them all alike. Each function is called once first (warm-up)."""
+    import time
+
+    for fn in fns.values():
+        fn()
+    best = dict.fromkeys(fns, float("inf"))
+    for _ in range(rounds):
+        for label, fn in fns.items():
+            t0 = time.perf_counter()
+            for _ in range(number):
+                fn()
+            best[label] = min(best[label], (time.perf_counter() - t0) / number)
+    return {label: t * 1e6 for label, t in best.items()}
+
+
+@contextlib.contextmanager
+def threads(n: int):
+    """kinedyn's batches on ``n`` threads inside the block (``KINEDYN_NUM_THREADS``, the
+    public setting, read at each batched call)."""
+    old = os.environ.get("KINEDYN_NUM_THREADS")
+    os.environ["KINEDYN_NUM_THREADS"] = str(n)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("KINEDYN_NUM_THREADS", None)
+        else:
+            os.environ["KINEDYN_NUM_THREADS"] = old

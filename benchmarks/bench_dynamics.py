@@ -8,6 +8,17 @@
   ``forward_dynamics`` vs ``pin.aba``. Per call, and batched: one kinedyn call on 10^4
   configurations against a Python loop of Pinocchio calls over the same configurations
   (time per configuration).
+- The batched anchor, for ``rnea`` and ``forward_dynamics``: Pinocchio's own parallel batch,
+  ``pin.rneaInParallel`` and ``pin.abaInParallel`` on a ``pin.ModelPool``, against kinedyn's
+  batch, both on ``THREADS`` threads (kinedyn through ``KINEDYN_NUM_THREADS``), 10^4
+  configurations, with the Python loop over Pinocchio as a second column. Twice: each
+  allocating its result (kinedyn's plain call, Pinocchio's five-argument form), and each
+  writing into an array the caller allocated once (``out=``, the six-argument form).
+  Pinocchio takes column-major ``(n, N)`` arrays: they are the transposes of the ``(N, n)``
+  batches, made (views, no copy) outside the timed calls. The four calls and the loop are
+  timed alternately (round after round, each round every call in turn) and each keeps its
+  best round. Pinocchio has no parallel batch of the other algorithms (4.x: only RNEA, ABA
+  and collisions), so their batched anchor stays the loop.
 - puma560 (``kd.models.load("puma560")``, the Toolbox's parameters) against
   ``rtb.models.DH.Puma560()`` per call: ``rne`` (which includes motor inertia and friction:
   kinedyn is timed with ``armature=True, friction=True``), ``inertia`` (includes motor
@@ -23,9 +34,11 @@ import warnings
 import numpy as np
 
 try:
-    from benchmarks._timing import best_us, erd_urdf, pinocchio_cases, row, symmetric
+    from benchmarks._timing import (alternate, best_us, erd_urdf, pinocchio_cases, row,
+                                    symmetric, threads)
 except ImportError:  # run as a script from benchmarks/
-    from _timing import best_us, erd_urdf, pinocchio_cases, row, symmetric
+    from _timing import (alternate, best_us, erd_urdf, pinocchio_cases, row, symmetric,
+                         threads)
 
 import kinedyn as kd
 from kinedyn.compiled import compiled
@@ -36,6 +49,7 @@ ROBOTS = {
     "ur5": "ur_description/urdf/ur5_robot.urdf",
     "panda": "panda_description/urdf/panda.urdf",
 }
+THREADS = 2  # both sides of the parallel batch (the issue's protocol: 2 threads)
 
 
 def pinocchio_rows(quick: bool) -> list[dict]:
@@ -73,6 +87,9 @@ def pinocchio_rows(quick: bool) -> list[dict]:
                 for a, b, c in zip(Q, Qd, Qdd):
                     theirs(a, b, c)
 
+            if algo in PARALLEL:
+                rows += parallel_rows(name, algo, robot, model, Q, Qd, Qdd, loop, quick)
+                continue
             rows.append(row(name, algo, f"batch {batch}",
                             best_us(lambda: ours(Q, Qd, Qdd), number=3) / batch,
                             "pinocchio loop", best_us(loop, number=1, repeat=3) / batch))
@@ -80,6 +97,55 @@ def pinocchio_rows(quick: bool) -> list[dict]:
                         best_us(lambda: kd.mass_matrix(robot, q)), "pin crba+symmetrize",
                         best_us(lambda: symmetric(pin.crba(model, data, q)))))
     return rows
+
+
+# kinedyn's batched function and Pinocchio's parallel batch of the same algorithm.
+PARALLEL = {
+    "rnea": (kd.rnea, "rneaInParallel"),
+    "forward_dynamics": (kd.forward_dynamics, "abaInParallel"),
+}
+
+
+def parallel_rows(name, algo, robot, model, Q, Qd, Qdd, loop, quick) -> list[dict]:
+    """kinedyn's batch of ``algo`` against Pinocchio's parallel batch (``PARALLEL``) on the
+    ``(N, n)`` states ``Q, Qd, Qdd`` (for ABA ``Qdd`` is the torque), ``THREADS`` threads on
+    both sides, and against ``loop`` (the Python loop over Pinocchio) as a second column:
+    two rows, time per configuration, after checking both give the same numbers."""
+    import pinocchio as pin
+
+    ours, theirs_name = PARALLEL[algo]
+    theirs = getattr(pin, theirs_name)
+    N = len(Q)
+    pool = pin.ModelPool(model, THREADS)
+    # Pinocchio's batches are (n, N) column-major: the transposes of C-ordered (N, n) arrays
+    # are exactly that, views made here, outside the timed calls.
+    qT, vT, aT = Q.T, Qd.T, Qdd.T
+    assert qT.flags.f_contiguous and vT.flags.f_contiguous and aT.flags.f_contiguous
+    res_pin = np.zeros((model.nv, N), order="F")
+    res_ours = np.empty((N, robot.n))
+    with threads(THREADS):
+        theirs(THREADS, pool, qT, vT, aT, res_pin)
+        ours(robot, Q, Qd, Qdd, out=res_ours)
+        # A benchmark that times a wrong answer measures nothing: same numbers first.
+        err = max(np.max(np.abs(got - res_pin.T) / (1.0 + np.abs(res_pin.T)))
+                  for got in (ours(robot, Q, Qd, Qdd), res_ours))
+        if not err <= 1e-10:
+            raise AssertionError(f"{name} {algo}: kinedyn's batch and pin.{theirs_name} "
+                                 f"differ by {err:.3g} (relative, over 1e-10)")
+        us = alternate({
+            "kinedyn": lambda: ours(robot, Q, Qd, Qdd),
+            "pin": lambda: theirs(THREADS, pool, qT, vT, aT),
+            "kinedyn out": lambda: ours(robot, Q, Qd, Qdd, out=res_ours),
+            "pin out": lambda: theirs(THREADS, pool, qT, vT, aT, res_pin),
+            "loop": loop,
+        }, rounds=5 if quick else 9, number=1 if quick else 3)
+    us = {k: v / N for k, v in us.items()}
+    mode = f"batch {N}, {THREADS} thr"
+    a = row(name, algo, mode, us["kinedyn"], "pin parallel", us["pin"])
+    a.update(loop_us=us["loop"], loop_ratio=us["kinedyn"] / us["loop"])
+    b = row(name, algo, mode + ", out", us["kinedyn out"], "pin parallel, out",
+            us["pin out"])
+    return [a, b]
 
 
 def overhead_rows() -> list[dict]:

@@ -25,13 +25,25 @@ def print_table(rows: list[dict]) -> None:
     timed = [r for r in rows if "kinedyn_us" in r]
     other = [r for r in rows if "kinedyn_us" not in r]
     if timed:
-        print(f"{'robot':<8} {'algorithm':<24} {'mode':<12} {'kinedyn [us]':>12} "
-              f"{'anchor':<16} {'anchor [us]':>11} {'ratio':>7}")
+        # Columns as wide as their longest cell. A second anchor (the Python loop over
+        # Pinocchio beside its parallel batch) gets two more, printed only when some row
+        # has one.
+        w = {k: max(len(h), *(len(str(r[k])) for r in timed))
+             for k, h in (("robot", "robot"), ("algorithm", "algorithm"), ("mode", "mode"),
+                          ("anchor", "anchor"))}
+        second = any("loop_us" in r for r in timed)
+        print(f"{'robot':<{w['robot']}} {'algorithm':<{w['algorithm']}} "
+              f"{'mode':<{w['mode']}} {'kinedyn [us]':>12} {'anchor':<{w['anchor']}} "
+              f"{'anchor [us]':>11} {'ratio':>7}"
+              + (f" {'pin loop [us]':>13} {'ratio':>7}" if second else ""))
         for r in timed:
             a = "-" if r["anchor_us"] is None else f"{r['anchor_us']:.3f}"
             ratio = "-" if r["ratio"] is None else f"{r['ratio']:.2f}"
-            print(f"{r['robot']:<8} {r['algorithm']:<24} {r['mode']:<12} "
-                  f"{r['kinedyn_us']:>12.3f} {r['anchor']:<16} {a:>11} {ratio:>7}")
+            loop = (f" {r['loop_us']:>13.3f} {r['loop_ratio']:>7.2f}" if "loop_us" in r
+                    else "")
+            print(f"{r['robot']:<{w['robot']}} {r['algorithm']:<{w['algorithm']}} "
+                  f"{r['mode']:<{w['mode']}} {r['kinedyn_us']:>12.3f} "
+                  f"{r['anchor']:<{w['anchor']}} {a:>11} {ratio:>7}{loop}")
     if other:
         keys = list(dict.fromkeys(k for r in other for k in r))
         print("  ".join(f"{k:>14}" for k in keys))
