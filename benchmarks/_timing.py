@@ -4,8 +4,13 @@ from __future__ import annotations
 import contextlib
 import os
 
-import kinedyn as kd
-from kinedyn._selfbench import best_us  # noqa: F401  (one timing loop for both)
+
+def best_us(fn, number: int | None = None, repeat: int = 5) -> float:
+    """``kinedyn._selfbench.best_us`` (one timing loop for both), imported when first used:
+    a module that needs only :func:`row` (``bench_versions``) runs without kinedyn."""
+    from kinedyn._selfbench import best_us as best
+
+    return best(fn, number, repeat)
 
 
 def row(robot: str, algorithm: str, mode: str, kinedyn_us: float, anchor: str,
@@ -18,6 +23,8 @@ def row(robot: str, algorithm: str, mode: str, kinedyn_us: float, anchor: str,
 
 def erd_urdf(relpath: str) -> str:
     """Path of a URDF shipped by the ``example-robot-data`` package."""
+    import kinedyn as kd
+
     return kd.models.example_robot_data(relpath)
 
 
@@ -46,6 +53,8 @@ def pinocchio_cases(robots: dict, quick: bool):
     Qdd)``, the robot read by kinedyn and by Pinocchio (same joints) and ``batch`` random
     states ``(batch, n)`` (10^4, 10^3 with ``quick``), the same seed for every benchmark."""
     import numpy as np
+
+    import kinedyn as kd
 
     batch = 1_000 if quick else 10_000
     rng = np.random.default_rng(0)

@@ -5,6 +5,10 @@
 Each ``bench_<area>.py`` module exposes ``run(quick) -> list[dict]``. Rows with ``kinedyn_us``
 and ``anchor_us`` print the ratio kinedyn / anchor (below 1: kinedyn is faster); other rows
 print their own columns.
+
+Areas run only when named with ``--only`` (``EXTRA``): ``versions``, every batched function
+now against 0.1.0's, alternately in two worker processes (``bench_versions.py``: a
+``git worktree`` of 0.1.0 and two warm-ups with empty caches, a few minutes).
 """
 from __future__ import annotations
 
@@ -19,6 +23,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 AREAS = ("kinematics", "dynamics", "derivatives", "ik", "ik_analytic", "symbolic", "certify",
          "simulation", "coldstart")
+EXTRA = ("versions",)  # not in the default run: longer than a minute
 
 
 def print_table(rows: list[dict]) -> None:
@@ -58,7 +63,8 @@ def print_table(rows: list[dict]) -> None:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="smaller batches and samples")
-    p.add_argument("--only", nargs="+", choices=AREAS, help="areas to run")
+    p.add_argument("--only", nargs="+", choices=AREAS + EXTRA,
+                   help=f"areas to run (default all but {', '.join(EXTRA)})")
     p.add_argument("--json", help="write all rows to this JSON file")
     p.add_argument("--skip-missing", action="store_true",
                    help="skip an area whose anchor is not installed (default: fail)")
