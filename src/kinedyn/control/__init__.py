@@ -13,6 +13,11 @@ from kinedyn.control.controllers import (PD, ComputedTorque, Controller, PDGravi
                                          SlotineLi)
 from kinedyn.control.simulate import (SimulationResult, StepSizeWarning, check_result_size,
                                       simulate)
+from kinedyn.control.task_space import (CartesianCircle, CartesianPD, Impedance,
+                                        OperationalSpace, PoseTarget, TaskReport,
+                                        cartesian_circle)
 
 __all__ = ["Controller", "PD", "PDGravity", "ComputedTorque", "PDPlus", "SlotineLi",
-           "simulate", "SimulationResult", "StepSizeWarning", "check_result_size"]
+           "simulate", "SimulationResult", "StepSizeWarning", "check_result_size",
+           "CartesianPD", "OperationalSpace", "Impedance", "cartesian_circle", "CartesianCircle",
+           "PoseTarget", "TaskReport"]

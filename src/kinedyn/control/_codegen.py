@@ -32,8 +32,11 @@ from kinedyn._cache import load_module
 from kinedyn.compiled import C_GEAR, C_KIND
 from kinedyn.errors import KinedynError
 from kinedyn.control._kernels import (
+    CARTESIAN_PD,
     COMPUTED_TORQUE,
+    IMPEDANCE,
     NONE,
+    OPERATIONAL_SPACE,
     PD,
     PD_GRAVITY,
     PD_PLUS,
@@ -67,6 +70,9 @@ _LAWS = {
     COMPUTED_TORQUE: "_law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau)",
     PD_PLUS: "_law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau)",
     SLOTINE_LI: "_law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd)",
+    CARTESIAN_PD: "_law_cartesian_pd(Jc, Gc, t, q, qd, Kp, Kd, Gam, S, tau)",
+    OPERATIONAL_SPACE: "_law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau)",
+    IMPEDANCE: "_law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau)",
 }
 _ALLOCATION_FREE = {NONE, PD, PD_GRAVITY, COMPUTED_TORQUE}
 _STEP = ("_advance",)
@@ -96,7 +102,7 @@ def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
 _CONTROL = """
 @kernel(refcount={refcount}, internal=True)
 def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
-            ys, tau, zd):
+            ys, tau, zd, S):
     for i in range(q.shape[0]):
         tau[i] = 0.0
 {law}    _saturate(tau, tau_max, tau_ff)

@@ -21,12 +21,19 @@ code  law              torque
 5     Slotine-Li       ``Y(q, qd, v_r, a_r) z - Kd s``, with ``v_r = qd_r + Kp e``,
                        ``a_r = qdd_r + Kp ed``, ``s = qd - v_r`` and the estimate ``z``
                        integrated with the state: ``zdot = -Gam Y^T s``
+6     Cartesian PD +   ``J^T (Kp e + Kd ed) + g(q)``, ``e, ed`` the task's pose and twist
+      gravity          errors (:mod:`kinedyn.control.task_space`)
+7     operational      ``J^T Lambda (a - Jdot qd) + C qd + g + N^T M a0``, ``a = xdd_r + Kd
+      space            ed + Kp e``, ``Lambda`` damped near singularities
+8     impedance        law 7 with ``Kp = Md^-1 K``, ``Kd = Md^-1 D``
 ===== ================ =========================================================
 
 each saturated at the controller's ``+-tau_max`` and then plus the feed-forward ``tau_ff``
 (as in the Python loop: the limits are the controller's). For Slotine-Li the slots hold
 ``Kp = Lambda``, ``Kd = K``, ``P = Gamma^-1`` and ``theta`` the true parameters (for ``V``
-only); for the others the estimate has no entries (``nz = 0``). The controllers use the rigid-body
+only); for the task-space laws ``Gam`` holds their parameters in its row 0 (the task, its
+reference, the damping and the posture: ``T_*``) and ``P`` their V's matrix; for the others
+the estimate has no entries (``nz = 0``). The controllers use the rigid-body
 model (no armature, no friction), as their Python twins in :mod:`kinedyn.control.controllers`.
 
 Status per simulation: 0 done; ``j + 1`` stopped at joint ``j``'s limit; ``-(j + 1)`` the mass
@@ -45,12 +52,17 @@ from kinedyn.dynamics._kernels import ARMATURE
 from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, potential, rnea
 from kinedyn.dynamics._regressor_kernels import SLOTINE, regressor
 from kinedyn.kernels._jit import kernel
-from kinedyn.kernels.algebra import cholesky_solve
+from kinedyn.kernels.algebra import cholesky_solve, log_so3
+from kinedyn.kinematics._kernels import fk_jacobian, jacobian_dot_qd
 from kinedyn.trajectory._pp import pp_eval
 
 njit = kernel  # FMA contraction, cached, never failing at import (kinedyn.kernels._jit)
 
 NONE, PD, PD_GRAVITY, COMPUTED_TORQUE, PD_PLUS, SLOTINE_LI = 0, 1, 2, 3, 4, 5
+# The task-space laws (kinedyn.control.task_space): their parameters in row 0 of ``Gam``
+# (layout T_* below), their scratch ``S`` (layout S_* below).
+CARTESIAN_PD, OPERATIONAL_SPACE, IMPEDANCE = 6, 7, 8
+TASK_LAWS = (CARTESIAN_PD, OPERATIONAL_SPACE, IMPEDANCE)
 RK4, SEMI_IMPLICIT_EULER = 0, 1
 IGNORE_LIMITS, STOP_AT_LIMITS, CLAMP_AT_LIMITS = 0, 1, 2
 RUN_NONFINITE = -1000
@@ -133,6 +145,325 @@ def _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd):
     _matvec_add(Gam, ys, zd, -1.0)
 
 
+# --- task-space laws (kinedyn.control.task_space) ------------------------------------------
+#
+# The task is the end-effector frame's pose (m = 6: [position; orientation]) or its position
+# alone (m = 3), its error ``e = [p_d - p; log(R_d R^T)]`` in base axes and the twist error
+# ``ed = [v_d - v; -w]`` (``[v; w] = J qd`` with ``J`` the world Jacobian of the frame's
+# origin; the reference holds its orientation), or both in the end-effector's axes (LOCAL).
+# Parameters in ``Gam[0]``:
+T_KIND, T_P, T_R, T_E1, T_E2 = 0, 1, 4, 13, 16  # kind (0 set point, 1 circle), p or centre,
+T_RADIUS, T_RATE, T_PHASE, T_T0 = 19, 20, 21, 22  # R_d row-major, circle axes e1, e2, r, rate,
+T_M, T_LOCAL, T_EPS, T_LAMBDA2, T_POSTURE, T_Q0 = 23, 24, 25, 26, 27, 28  # angle at T0, m,
+# axes (1: end-effector), singular threshold eps, damping lambda_max^2, posture (0/1), then q0
+# (n) and the posture gains Kp0, Kd0 (n x n each, row-major).
+TASK_CIRCLE = 1
+# Scratch ``S`` (S_ROWS + n, max(n, 6)) rows: J (6), J M^-1 (6), A = J M^-1 J^T (+ damping)
+# and its Cholesky factor (6), e, ed, the task acceleration, Jdot qd, two m-vectors, the
+# singular value and damping used, the posture's acceleration, a zero n-vector, the
+# eigenvalue scratch (6), then M's Cholesky factor (n).
+S_J, S_Z, S_A, S_E, S_ED, S_XDD, S_JDQD, S_F, S_W, S_STAT, S_A0, S_ZERO, S_EIG = \
+    0, 6, 12, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27
+S_L = 33
+S_ROWS = 33
+
+
+@njit(internal=True)
+def _chol(A, k):
+    """``A[:k, :k]`` (s.p.d.) -> its lower Cholesky factor, in place; False if a pivot is
+    not positive."""
+    for j in range(k):
+        d = A[j, j]
+        for p in range(j):
+            d -= A[j, p] * A[j, p]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, k):
+            s = A[i, j]
+            for p in range(j):
+                s -= A[i, p] * A[j, p]
+            A[i, j] = s / d
+    return True
+
+
+@njit(internal=True)
+def _chol_solve(L, b, k):
+    """``b[:k] <- (L L^T)^-1 b[:k]`` for the factor of :func:`_chol`."""
+    for i in range(k):
+        s = b[i]
+        for p in range(i):
+            s -= L[i, p] * b[p]
+        b[i] = s / L[i, i]
+    for i in range(k - 1, -1, -1):
+        s = b[i]
+        for p in range(i + 1, k):
+            s -= L[p, i] * b[p]
+        b[i] = s / L[i, i]
+
+
+@njit
+def min_eigenvalue(E, k):
+    """The smallest eigenvalue of the symmetric ``E[:k, :k]`` (cyclic Jacobi, in place;
+    ``E`` is left nearly diagonal): no LAPACK call, no allocation."""
+    for _ in range(60):
+        off = 0.0
+        diag = 0.0
+        for i in range(k):
+            diag += E[i, i] * E[i, i]
+            for j in range(i + 1, k):
+                off += E[i, j] * E[i, j]
+        if off <= 1e-34 * diag or off == 0.0:
+            break
+        for p in range(k - 1):
+            for r in range(p + 1, k):
+                apr = E[p, r]
+                if apr == 0.0:
+                    continue
+                th = (E[r, r] - E[p, p]) / (2.0 * apr)
+                t = 1.0 / (abs(th) + np.sqrt(th * th + 1.0))
+                if th < 0.0:
+                    t = -t
+                c = 1.0 / np.sqrt(t * t + 1.0)
+                s = t * c
+                for i in range(k):
+                    a, b = E[i, p], E[i, r]
+                    E[i, p] = c * a - s * b
+                    E[i, r] = s * a + c * b
+                for i in range(k):
+                    a, b = E[p, i], E[r, i]
+                    E[p, i] = c * a - s * b
+                    E[r, i] = s * a + c * b
+    lam = E[0, 0]
+    for i in range(1, k):
+        if E[i, i] < lam:
+            lam = E[i, i]
+    return lam
+
+
+@njit(internal=True)
+def _rotate(X, v, m, transpose):
+    """Each 3-block of ``v[:m]`` times ``R`` (``R^T`` if ``transpose``), ``R`` the rotation of
+    the 12-tuple pose ``X`` (row-major)."""
+    for b in range(0, m, 3):
+        x0, x1, x2 = v[b], v[b + 1], v[b + 2]
+        if transpose:
+            v[b] = X[0] * x0 + X[3] * x1 + X[6] * x2
+            v[b + 1] = X[1] * x0 + X[4] * x1 + X[7] * x2
+            v[b + 2] = X[2] * x0 + X[5] * x1 + X[8] * x2
+        else:
+            v[b] = X[0] * x0 + X[1] * x1 + X[2] * x2
+            v[b + 1] = X[3] * x0 + X[4] * x1 + X[5] * x2
+            v[b + 2] = X[6] * x0 + X[7] * x1 + X[8] * x2
+
+
+@njit(internal=True)
+def _rrt(P, X, i, j):
+    """Entry ``(i, j)`` of ``R_d R^T`` (``R_d`` in ``P[T_R:]``, ``R`` of the pose ``X``)."""
+    return (P[T_R + 3 * i] * X[3 * j] + P[T_R + 3 * i + 1] * X[3 * j + 1]
+            + P[T_R + 3 * i + 2] * X[3 * j + 2])
+
+
+@njit(internal=True)
+def _task_errors(Jc, Gc, t, q, qd, P, S):
+    """The frame's Jacobian into ``S[S_J:S_J + 6]``, the errors ``e``, ``ed`` and the
+    reference's acceleration into rows ``S_E``, ``S_ED``, ``S_XDD`` (in the task's axes);
+    returns the frame's pose (12-tuple)."""
+    n = q.shape[0]
+    m = int(P[T_M])
+    X = fk_jacobian(Jc, Gc, q, S[S_J:S_J + 6, :n])
+    e, ed, xdd = S[S_E], S[S_ED], S[S_XDD]
+    if P[T_KIND] == TASK_CIRCLE:
+        th = P[T_PHASE] + P[T_RATE] * (t - P[T_T0])
+        r, w = P[T_RADIUS], P[T_RATE]
+        c, s = np.cos(th), np.sin(th)
+        for i in range(3):
+            u1, u2 = P[T_E1 + i], P[T_E2 + i]
+            e[i] = P[T_P + i] + r * (c * u1 + s * u2) - X[9 + i]
+            ed[i] = r * w * (c * u2 - s * u1)
+            xdd[i] = -r * w * w * (c * u1 + s * u2)
+    else:
+        for i in range(3):
+            e[i] = P[T_P + i] - X[9 + i]
+            ed[i] = 0.0
+            xdd[i] = 0.0
+    for k in range(3, 6):
+        ed[k] = 0.0  # the reference holds its orientation: ed[3:] = -w
+    for k in range(m):
+        acc = 0.0
+        for j in range(n):
+            acc += S[S_J + k, j] * qd[j]
+        ed[k] -= acc
+    if m == 6:
+        # R_e = R_d R^T, its log the rotation vector taking the frame to R_d, in base axes
+        w0, w1, w2, _ = log_so3(_rrt(P, X, 0, 0), _rrt(P, X, 0, 1), _rrt(P, X, 0, 2),
+                                _rrt(P, X, 1, 0), _rrt(P, X, 1, 1), _rrt(P, X, 1, 2),
+                                _rrt(P, X, 2, 0), _rrt(P, X, 2, 1), _rrt(P, X, 2, 2))
+        e[3], e[4], e[5] = w0, w1, w2
+        xdd[3] = xdd[4] = xdd[5] = 0.0
+    if P[T_LOCAL] != 0.0:
+        _rotate(X, e, m, True)
+        _rotate(X, ed, m, True)
+        _rotate(X, xdd, m, True)
+    return X
+
+
+@njit(internal=True)
+def _law_cartesian_pd(Jc, Gc, t, q, qd, Kp, Kd, Gam, S, tau):
+    """``tau = J^T (Kp e + Kd ed) + g(q)`` (the force turned to base axes first)."""
+    P = Gam[0]
+    n = q.shape[0]
+    m = int(P[T_M])
+    X = _task_errors(Jc, Gc, t, q, qd, P, S)
+    F = S[S_F]
+    for i in range(6):
+        F[i] = 0.0
+    _gain_add(Kp, S[S_E, :m], F, 1.0)
+    _gain_add(Kd, S[S_ED, :m], F, 1.0)
+    if P[T_LOCAL] != 0.0:
+        _rotate(X, F, m, False)
+    gravity(Jc, Gc, q, 0, tau)
+    for j in range(n):
+        acc = 0.0
+        for k in range(m):
+            acc += S[S_J + k, j] * F[k]
+        tau[j] += acc
+
+
+@njit(internal=True)
+def _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau):
+    """``tau = J^T Lambda (a - Jdot qd) + C qd + g + (M - J^T Lambda J) a0``, with
+    ``a = xdd_r + Kd ed + Kp e`` (in base axes), ``Lambda = (J M^-1 J^T + lambda^2 I)^-1``
+    (``lambda^2 = lambda_max^2 (1 - (sigma/eps)^2)`` while the smallest singular value
+    ``sigma`` of ``J`` is below ``eps``, else 0) and the posture's ``a0 = Kp0 (q0 - q) - Kd0
+    qd`` (``(M - J^T Lambda J) a0 = N^T M a0``, ``N^T = I - J^T Jbar^T`` the dynamically
+    consistent projector). ``sigma`` and ``lambda^2`` are left in ``S[S_STAT, 0:2]``. The
+    impedance law is this one with ``Kp = Md^-1 K``, ``Kd = Md^-1 D``."""
+    P = Gam[0]
+    n = q.shape[0]
+    m = int(P[T_M])
+    X = _task_errors(Jc, Gc, t, q, qd, P, S)
+    a = S[S_XDD]
+    _gain_add(Kd, S[S_ED, :m], a, 1.0)
+    _gain_add(Kp, S[S_E, :m], a, 1.0)
+    if P[T_LOCAL] != 0.0:
+        _rotate(X, a, m, False)
+    f = S[S_F]
+    jacobian_dot_qd(Jc, Gc, q, qd, 0, S[S_JDQD, :6])
+    for k in range(m):
+        f[k] = a[k] - S[S_JDQD, k]
+    crba(Jc, Gc, q, 0, Cm)
+    L = S[S_L:S_L + n, :n]
+    for i in range(n):
+        for j in range(n):
+            L[i, j] = Cm[i, j]
+    ok = _chol(L, n)
+    if ok:
+        for k in range(m):  # rows of J M^-1
+            z = S[S_Z + k]
+            for j in range(n):
+                z[j] = S[S_J + k, j]
+            _chol_solve(L, z, n)
+        A, E = S[S_A:S_A + 6], S[S_EIG:S_EIG + 6]
+        for r in range(m):
+            for c in range(m):
+                acc = 0.0
+                acc2 = 0.0
+                for j in range(n):
+                    acc += S[S_Z + r, j] * S[S_J + c, j]
+                    acc2 += S[S_J + r, j] * S[S_J + c, j]
+                A[r, c] = acc
+                E[r, c] = acc2
+        sigma = np.sqrt(max(min_eigenvalue(E, m), 0.0))
+        lam2 = 0.0
+        if sigma < P[T_EPS]:
+            x = sigma / P[T_EPS]
+            lam2 = P[T_LAMBDA2] * (1.0 - x * x)
+        S[S_STAT, 0] = sigma
+        S[S_STAT, 1] = lam2
+        for r in range(m):
+            A[r, r] += lam2
+        ok = _chol(A, m)
+    if not ok:  # M or the task inertia not positive definite: no torque exists
+        for j in range(n):
+            tau[j] = np.nan
+        return
+    _chol_solve(S[S_A:S_A + 6], f, m)  # Lambda (a - Jdot qd)
+    z0 = S[S_ZERO]
+    for j in range(n):
+        z0[j] = 0.0
+    rnea(Jc, Gc, q, qd, z0[:n], 0, tau)  # C qd + g
+    for j in range(n):
+        acc = 0.0
+        for k in range(m):
+            acc += S[S_J + k, j] * f[k]
+        tau[j] += acc
+    if P[T_POSTURE] != 0.0:
+        a0 = S[S_A0]
+        q0 = P[T_Q0:T_Q0 + n]
+        k0 = T_Q0 + n
+        d0 = k0 + n * n
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += P[k0 + n * i + j] * (q0[j] - q[j]) - P[d0 + n * i + j] * qd[j]
+            a0[i] = acc
+        w = S[S_W]
+        for k in range(m):
+            acc = 0.0
+            for j in range(n):
+                acc += S[S_J + k, j] * a0[j]
+            w[k] = acc
+        _chol_solve(S[S_A:S_A + 6], w, m)  # Lambda J a0
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += Cm[i, j] * a0[j]
+            for k in range(m):
+                acc -= S[S_J + k, i] * w[k]
+            tau[i] += acc
+
+
+@njit(internal=True)
+def _task_lyapunov(ctrl, J, G, q, qd, Kp, Kd, P, W, S, out):
+    """``V`` and the proof's ``Vdot`` of a task-space law from the errors its last call left
+    in ``S`` (:mod:`kinedyn.control.task_space` has the proofs)."""
+    m = int(0.5 * P.shape[0]) if ctrl == OPERATIONAL_SPACE else Kp.shape[1]
+    e, ed = S[S_E, :m], S[S_ED, :m]
+    if ctrl == CARTESIAN_PD:
+        out[0] = _kinetic(J, G, q, qd, W) + 0.5 * _gain_quad(Kp, e)
+        out[1] = -_gain_quad(Kd, ed)
+    elif ctrl == OPERATIONAL_SPACE:  # x^T P x, x = (e, ed); Vdot = -x^T x
+        V = 0.0
+        xx = 0.0
+        for i in range(2 * m):
+            xi = e[i] if i < m else ed[i - m]
+            xx += xi * xi
+            for j in range(2 * m):
+                V += xi * P[i, j] * (e[j] if j < m else ed[j - m])
+        out[0] = V
+        out[1] = -xx
+    else:  # impedance, P = Md: 1/2 ed^T Md ed + 1/2 e^T K e (K = Md Kp); -ed^T D ed
+        y = S[S_W]
+        for i in range(m):
+            y[i] = 0.0
+        _gain_add(Kp, e, y, 1.0)
+        V = 0.0
+        for i in range(m):
+            for j in range(m):
+                V += 0.5 * (ed[i] * P[i, j] * ed[j] + e[i] * P[i, j] * y[j])
+        for i in range(m):
+            y[i] = 0.0
+        _gain_add(Kd, ed, y, 1.0)
+        Vd = 0.0
+        for i in range(m):
+            for j in range(m):
+                Vd -= ed[i] * P[i, j] * y[j]
+        out[0] = V
+        out[1] = Vd
+
+
 @kernel(inline=True)
 def _saturate(tau, tau_max, tau_ff):
     for i in range(tau.shape[0]):
@@ -146,14 +477,14 @@ def _saturate(tau, tau_max, tau_ff):
 
 @njit(internal=True)
 def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
-            ys, tau, zd):
+            ys, tau, zd, S):
     """The torque of controller ``ctrl`` into ``tau`` (and, for Slotine-Li, the estimate's
     rate into ``zd``), computed with the controller's own model ``Jc, Gc`` (which may differ
     from the simulated plant's). ``R`` ``(8, n)`` scratch: the reference ``q_r, qd_r,
     qdd_r`` in rows 0-2, then ``e`` and ``ed`` in rows 3-4 (Slotine-Li: ``v_r``, ``a_r`` in
     rows 1-2 and ``s`` in row 5); rows 6-7 are the specialised loop's (the cosines and sines
     of ``q`` its law's gravity shares with its ABA); ``Y`` ``(n, nz)`` and ``ys`` ``(nz,)``
-    scratch. One law
+    scratch; ``S`` the task-space laws' scratch (layout ``S_*``). One law
     per function, so that the loop specialised to a robot and a law
     (:mod:`kinedyn.control._codegen`) calls its law alone."""
     for i in range(q.shape[0]):
@@ -166,6 +497,10 @@ def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_
             _law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau)
         elif ctrl == PD_PLUS:
             _law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau)
+        elif ctrl == CARTESIAN_PD:
+            _law_cartesian_pd(Jc, Gc, t, q, qd, Kp, Kd, Gam, S, tau)
+        elif ctrl == OPERATIONAL_SPACE or ctrl == IMPEDANCE:
+            _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau)
         else:
             _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd)
     _saturate(tau, tau_max, tau_ff)
@@ -259,13 +594,13 @@ def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
 
 @njit(internal=True)
 def _deriv(ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max,
-           Cm, R, Y, ys, tau, qdd, zd):
+           Cm, R, Y, ys, tau, qdd, zd, S):
     """``qdd`` (and ``zd``) under the controller's torque ``tau``; 0, ``i + 1`` for a
     singular joint ``i`` (ABA's status), or -1 for a non-finite state."""
     if not (_finite(q) and _finite(qd) and _finite(z)):
         return -1
     control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
-            ys, tau, zd)
+            ys, tau, zd, S)
     return aba(J, G, q, qd, tau, flags, qdd)
 
 
@@ -282,7 +617,7 @@ def _potential(J, G, q, W):
 
 
 @njit(internal=True)
-def _lyapunov(ctrl, J, G, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, out):
+def _lyapunov(ctrl, J, G, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, S, out):
     """``V`` and ``Vdot`` (the proof's expression) at the state, into ``out[0:2]``; ``R``
     holds the reference and the errors of the last :func:`control` call at this state."""
     n = q.shape[0]
@@ -310,6 +645,8 @@ def _lyapunov(ctrl, J, G, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, out):
             ys[j] = z[j] - theta[j]
         out[0] = _kinetic(J, G, q, R[5], W) + 0.5 * _quad(P, ys)
         out[1] = -_gain_quad(Kd, R[5])
+    elif ctrl == CARTESIAN_PD or ctrl == OPERATIONAL_SPACE or ctrl == IMPEDANCE:
+        _task_lyapunov(ctrl, J, G, q, qd, Kp, Kd, P, W, S, out)
     else:
         out[0] = np.nan
         out[1] = np.nan
@@ -318,15 +655,15 @@ def _lyapunov(ctrl, J, G, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, out):
 @njit(internal=True)
 def _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam, theta, breaks,
             coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, qdd, zd, lv, oq, oqd, oqdd, otau,
-            oz, oE, oV, oVd):
+            oz, oE, oV, oVd, S):
     st = _deriv(ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, Gam, breaks, coeffs, tau_ff,
-                tau_max, Cm, R, Y, ys, tau, qdd, zd)
+                tau_max, Cm, R, Y, ys, tau, qdd, zd, S)
     n = q.shape[0]
     E = _kinetic(J, G, q, qd, W) + _potential(J, G, q, W)
     if flags & ARMATURE:
         for i in range(n):
             E += 0.5 * J[i, C_ARMATURE] * qd[i] * qd[i]
-    _lyapunov(ctrl, Jc, Gc, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, lv)
+    _lyapunov(ctrl, Jc, Gc, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, S, lv)
     for i in range(n):
         oq[b, k, i] = q[i]
         oqd[b, k, i] = qd[i]
@@ -343,7 +680,7 @@ def _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam, th
 @njit(internal=True)
 def _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, Gam, breaks,
              coeffs, tau_ff, tau_max, lower, upper, limit_mode, Cm, Lc, ic, bc, R, Y, ys, tau,
-             qa, za, Kq, Kv, Kz):
+             qa, za, Kq, Kv, Kz, S):
     """``nsub`` steps of ``h`` [s] from the state ``(q, qd, z)`` at the output time ``t``
     (in place), with row 0 of ``Kv, Kz`` holding the slope there. RK4's stage ``j`` is at
     ``x + c_j h k_{j-1}`` (``c = 0, 1/2, 1/2, 1``), its slope in row ``j`` of ``Kq`` (the
@@ -381,7 +718,7 @@ def _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, Ga
             # stage state needs no check here: it reaches ABA (through q, qd or tau), which
             # reports it.
             control(ctrl, Jc, Gc, tj, qa, va, za, Kp, Kd, Gam, breaks, coeffs, tau_ff,
-                    tau_max, Cm, R, Y, ys, tau, Kz[j])
+                    tau_max, Cm, R, Y, ys, tau, Kz[j], S)
             st = aba(J, G, qa, va, tau, flags, Kv[j])
             if st != 0:
                 break
@@ -423,7 +760,7 @@ def _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, Ga
 def _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, P, v0, Gam,
          theta, breaks, coeffs, tau_ff, tau_max, lower, upper, limit_mode, W, Cm, Lc, ic, bc, R,
          Y, ys, x, lv, tau, qa, za, Kq, Kv, Kz, oq, oqd, oqdd, otau, oz, oE, oV, oVd, status,
-         t_stop):
+         t_stop, S):
     """Simulation ``b`` from output ``k0`` to ``k1``: record each output and advance to the
     next (:func:`simulate_rows` has the arguments; the rest is its scratch)."""
     T = t_out.shape[0]
@@ -432,7 +769,7 @@ def _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp
         # the record leaves f at this output's state in row 0 (no second evaluation)
         st = _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam,
                      theta, breaks, coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, Kv[0],
-                     Kz[0], lv, oq, oqd, oqdd, otau, oz, oE, oV, oVd)
+                     Kz[0], lv, oq, oqd, oqdd, otau, oz, oE, oV, oVd, S)
         if st != 0:
             status[b] = -st if st > 0 else RUN_NONFINITE
             t_stop[b] = t
@@ -442,7 +779,7 @@ def _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp
         h = (t_out[k + 1] - t) / nsub
         bad, s = _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd,
                           Gam, breaks, coeffs, tau_ff, tau_max, lower, upper, limit_mode, Cm,
-                          Lc, ic, bc, R, Y, ys, tau, qa, za, Kq, Kv, Kz)
+                          Lc, ic, bc, R, Y, ys, tau, qa, za, Kq, Kv, Kz, S)
         if bad != 0:
             status[b] = bad
             t_stop[b] = t + s * h + h
@@ -499,10 +836,11 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
         # Kz (its estimate's rate); row 0 is f at the step's start. qa, za: stage states.
         Kq, Kv, Kz = np.empty((4, n)), np.empty((4, n)), np.empty((4, nz))
         qa, za = np.empty(n), np.empty(nz)
+        S = np.empty((S_ROWS + n, max(n, 6)))  # the task-space laws' scratch
         _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, P, v0,
              Gam, theta, breaks, coeffs, tau_ff, tau_max, lo, hi, limit_mode, W, Cm, Lc, ic, bc,
              R, Y, ys, x, lv, tau, qa, za, Kq, Kv, Kz, oq, oqd, oqdd, otau, oz, oE, oV, oVd,
-             status, t_stop)
+             status, t_stop, S)
         for i in range(n):
             q_state[b, i] = q[i]
             qd_state[b, i] = qd[i]

@@ -102,7 +102,11 @@ class SimulationResult:
             ``simulate``'s ``codegen``; False on the generic and the Python paths).
         reference: the built-in controller's reference, a :mod:`kinedyn.trajectory`
             object (a set point is ``trajectory.constant``): what ``kinedyn.plot`` draws
-            dashed, and the tracking error ``reference.q(t) - q``; None without one.
+            dashed, and the tracking error ``reference.q(t) - q``; None without one, and
+            for a task-space controller (whose reference is the tool's: ``task``).
+        task: a task-space controller's :class:`~kinedyn.control.task_space.TaskReport`
+            (the pose error, the smallest singular value of ``J`` and where damping acted,
+            at the samples); None for the others.
     """
 
     t: np.ndarray
@@ -120,6 +124,7 @@ class SimulationResult:
     stop_time: Any = field(default=np.nan)
     codegen: bool = False
     reference: Any = field(default=None, repr=False, compare=False)
+    task: Any = field(default=None, repr=False, compare=False)
 
     def __bool__(self) -> bool:
         return bool(np.all(self.success))
@@ -150,6 +155,8 @@ class SimulationResult:
                      f"{s.shape(self.energy)}"
                      + (f"; theta_hat {s.shape(self.theta_hat)}"
                         if self.theta_hat is not None else "")))
+        if self.task is not None:
+            rows.append(("task", self.task.message))
         if self.reference is not None:
             c = getattr(self.reference, "coeffs", None)
             point = c is not None and not np.any(np.asarray(c)[..., 1:])
@@ -471,6 +478,9 @@ def _referenced(controller, res: SimulationResult) -> SimulationResult:
 
     if isinstance(controller, Controller):
         res.reference = controller.reference
+        if hasattr(controller, "task_report"):  # the tool's reference, not a joint one
+            res.reference = None
+            res.task = controller.task_report(res.t, res.q, res.qd, res.tau)
     return res
 
 
