@@ -35,8 +35,16 @@ def run(quick: bool = False) -> list[dict]:
             for e in rep.properties:
                 if key in e.estimate and e.bound is not None:
                     est, b = e.estimate[key], e.bound[key]
+                    if est is None or b is None:
+                        # (alpha of a singular M has no value: the row says why, no gap)
+                        rows.append({"robot": name, "what": f"{key} gap", "value": None,
+                                     "unit": "rel", "estimate": est, "bound": b,
+                                     "holds": str(e.holds),
+                                     "note": e.unavailable.get(key, "not available")})
+                        continue
                     rows.append({"robot": name, "what": f"{key} gap",
-                                 "value": abs(b - est) / abs(est), "unit": "rel",
+                                 "value": abs(b - est) / abs(est) if est else
+                                 (0.0 if b == est else float("inf")), "unit": "rel",
                                  "estimate": est, "bound": b, "holds": str(e.holds)})
     return rows
 

@@ -15,6 +15,9 @@ def _line(rep, key) -> str:
     for e in rep.properties:
         if key in e.estimate:
             est = e.estimate[key]
+            if est is None:  # (alpha of a singular M: no constant, and the entry says why)
+                why = e.unavailable.get(key, "not available")
+                return f"    {key:<10} not available: {why}"
             b = None if e.bound is None else e.bound.get(key)
             if b is None:
                 return f"    {key:<10} estimate {est:<11.6g} (no bound)"
