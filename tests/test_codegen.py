@@ -286,7 +286,8 @@ def test_one_law_loop_holds_one_law_and_falls_back_without_a_cache(monkeypatch):
     # its control calls one law (the loop of every law calls them all) ...
     assert _laws_called(mod.control) == {"_law_pd"}
     assert _laws_called(CK.control) == {"_law_pd", "_law_computed_torque", "_law_pd_plus",
-                                        "_law_slotine_li"}
+                                        "_law_slotine_li", "_law_cartesian_pd",
+                                        "_law_operational_space"}
     # ... and its hard stops do nothing: they touch none of their arguments
     assert mod._clamp.py_func(*[None] * 11) is None
     with pytest.raises(AttributeError):  # the loop of every law's reads them
