@@ -42,6 +42,7 @@ __version__ = "0.2.0"
 _LAZY = {
     "identification": "kinedyn.identification", "properties": "kinedyn.properties",
     "trajectory": "kinedyn.trajectory", "control": "kinedyn.control", "plot": "kinedyn.plot",
+    "view": "kinedyn.view",
     "base_parameters": "kinedyn.identification", "BaseParameters": "kinedyn.identification",
     "identify": "kinedyn.identification", "identify_energy": "kinedyn.identification",
     "IdentificationResult": "kinedyn.identification",
