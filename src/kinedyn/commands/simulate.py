@@ -53,6 +53,9 @@ def register(sub, model_arg) -> None:
                    help="write a figure (q, tau, V) to FILE; its extension names the format "
                    "(.png, .pdf, .svg, ...)")
     s.add_argument("--animate", metavar="FILE", help="write an animation (.gif or .html)")
+    s.add_argument("--html", metavar="FILE",
+                   help="write the run as one self-contained 3-D HTML page (kinedyn.view: "
+                   "the arm's meshes, the tool path, a time slider; opens offline)")
     s.add_argument("--csv", metavar="FILE",
                    help="write the run to FILE as CSV: t, q1..qn, qd1.., qdd1.., tau1.., "
                    "q_ref1.. (the reference), energy, V, Vdot, one line per sample "
@@ -119,6 +122,10 @@ def run(args) -> None:
         cli._figure_path(args.plot, "--plot")
     if args.animate and not args.animate.lower().endswith((".gif", ".html", ".htm")):
         raise cli.CliError(f"--animate writes .gif or .html files, given {args.animate!r}")
+    if args.html:  # the view extra's page: checked here, written after the run
+        from kinedyn.commands import view as view_cmd
+        view_cmd.html_path(args.html, "--html")
+        view_cmd.need_extra()
     if args.csv:
         folder = os.path.dirname(os.path.abspath(args.csv))
         if not os.path.isdir(folder):
@@ -216,6 +223,10 @@ def run(args) -> None:
             raise cli.CliError(str(exc)) from None
         data[what] = path
         lines.append(f"  {what} written to {path}")
+    if args.html:
+        page = kd.view.scene(robot, motion=res, path=True).to_html(args.html)
+        data["html"] = args.html
+        lines.append(f"  3-D page written to {args.html} ({len(page) / 1e6:.1f} MB)")
     if args.csv:
         res.to_csv(args.csv)
         data["csv"] = args.csv

@@ -139,13 +139,14 @@ class Viewer:
         threading.Thread(target=loop, daemon=True, name="kinedyn-view-play").start()
 
 
-def show(scene_or_robot, *, host: str = "127.0.0.1", port: int = 8080, teach: bool = True,
+def show(scene_or_robot, q=None, *, host: str = "127.0.0.1", port: int = 8080, teach: bool = True,
          camera: dict | None = None, speed: float = 1.0, **scene_kwargs) -> Viewer:
     """Start the viewer in the browser: the scene, joint sliders, and a motion's time slider.
 
     Args:
         scene_or_robot: a :class:`~kinedyn.view.Scene`, or a robot (or a built-in model's
             name) with the keyword arguments of :func:`kinedyn.view.scene`.
+        q: ``(n,)`` [rad or m] the configuration to show first (default the scene's).
         host, port: where the server listens (the next free port if that one is taken).
         teach: one slider per joint (within its limits, else one turn or the arm's reach).
         camera: the initial view (see :func:`kinedyn.view.to_html`).
@@ -164,7 +165,8 @@ def show(scene_or_robot, *, host: str = "127.0.0.1", port: int = 8080, teach: bo
                                 "built; pass these to kinedyn.view.scene instead")
         sc = scene_or_robot
     else:
-        sc = scene(scene_or_robot, **scene_kwargs)
+        sc = scene(scene_or_robot, q, **scene_kwargs)
+        q = None
     if not (np.isfinite(speed) and speed > 0):
         raise ArgumentError("speed", speed, f"expected a positive playback speed, given {speed!r}")
     vs = viser()
@@ -178,6 +180,8 @@ def show(scene_or_robot, *, host: str = "127.0.0.1", port: int = 8080, teach: bo
         viewer._add_sliders()
     if sc.motion is not None:
         viewer._add_time(speed)
+    if q is not None:
+        viewer.set_q(q)
     return viewer
 
 
