@@ -274,3 +274,17 @@ def test_the_loop_knows_the_task_laws():
     np.testing.assert_array_equal(p[CK.T_Q0 + n:CK.T_Q0 + n + n * n].reshape(n, n),
                                   ctl.posture_Kp)
     assert p.size == CK.T_Q0 + n + 2 * n * n
+
+
+@pytest.mark.slow  # compiles the loop generated for the UR5 and each law (about a minute each)
+@pytest.mark.parametrize("law", ["cartesian-pd", "osc"])
+def test_codegen_loop_equals_the_generic_loop(law):
+    ctl = _laws()[law]
+    t = np.linspace(0.0, 0.1, 11)
+    kw = dict(method="rk4", substeps=4)
+    gen = simulate(UR5, Q_UR5, np.full(6, 0.1), t, ctl, codegen=True, **kw)
+    generic = simulate(UR5, Q_UR5, np.full(6, 0.1), t, ctl, codegen=False, **kw)
+    assert gen.codegen and not generic.codegen and gen.success
+    for name in ("q", "qd", "tau", "V", "Vdot"):
+        np.testing.assert_allclose(getattr(gen, name), getattr(generic, name), rtol=1e-11,
+                                   atol=1e-11, err_msg=name)
