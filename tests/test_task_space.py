@@ -288,3 +288,19 @@ def test_codegen_loop_equals_the_generic_loop(law):
     for name in ("q", "qd", "tau", "V", "Vdot"):
         np.testing.assert_allclose(getattr(gen, name), getattr(generic, name), rtol=1e-11,
                                    atol=1e-11, err_msg=name)
+
+
+def test_cli_simulate_task_space_laws(capsys):
+    from kinedyn import cli
+
+    start = ["--from", *map(str, Q_UR5)]
+    goal = ["--to", *map(str, Q_UR5 + 0.1)]
+    for law in ("cartesian-pd", "operational-space", "impedance"):
+        assert cli.main(["simulate", "ur5", "--controller", law, *start, *goal,
+                         "--duration", "0.5"]) == 0
+        out = capsys.readouterr().out
+        assert "tool (pose): position error at the end" in out and "(non-increasing)" in out
+    assert cli.main(["simulate", "ur5", "--controller", "impedance", *goal, "--kp", "1",
+                     "2"]) == 1
+    assert "--kp takes one value or 6 (one per task row of the pose), given 2" in \
+        capsys.readouterr().err

@@ -7,7 +7,10 @@ import time
 
 import numpy as np
 
-CONTROLLERS = ("pd-gravity", "pd", "computed-torque", "pd-plus")
+CONTROLLERS = ("pd-gravity", "pd", "computed-torque", "pd-plus", "cartesian-pd",
+               "operational-space", "impedance")
+# the task-space laws: to the tool's pose at --to (position only on arms of fewer than 6 joints)
+TASK = ("cartesian-pd", "operational-space", "impedance")
 TRACKING = ("computed-torque", "pd-plus")  # the laws that follow a reference
 PROFILES = ("quintic", "cubic", "lspb")  # --track: kinedyn.trajectory's rest-to-rest profiles
 
@@ -21,7 +24,10 @@ def register(sub, model_arg) -> None:
                        "times the mass matrix diagonal at --to except for computed torque).")
     model_arg(s)
     s.add_argument("--controller", choices=CONTROLLERS,
-                   help="the control law (default pd-gravity; computed-torque with --track)")
+                   help="the control law (default pd-gravity; computed-torque with --track); "
+                   "cartesian-pd, operational-space and impedance regulate the tool to its "
+                   "pose at --to (kinedyn.control.task_space; Kp = w^2, Kd = 2 w per unit "
+                   "task inertia)")
     s.add_argument("--to", type=float, nargs="+", required=True, metavar="Q",
                    help="set point [rad or m], one value per joint")
     s.add_argument("--from", dest="start", type=float, nargs="+", metavar="Q",
@@ -79,7 +85,8 @@ def run(args) -> None:
     import kinedyn as kd
     from kinedyn import cli
     from kinedyn import trajectory as tj
-    from kinedyn.control import PD, ComputedTorque, PDGravity, PDPlus, simulate
+    from kinedyn.control import (PD, CartesianPD, ComputedTorque, Impedance, OperationalSpace,
+                                 PDGravity, PDPlus, simulate)
 
     robot = cli._robot_of(args)
     payload = None
@@ -135,12 +142,16 @@ def run(args) -> None:
     w = args.omega
     # Computed torque's gains act on accelerations (the loop is linearised); the others'
     # act on torques, so each joint's are scaled by its inertia to put its poles near -w.
-    m = np.ones(n) if controller == "computed-torque" else \
-        np.diag(kd.mass_matrix(robot, goal))
-    Kp = _gain(args.kp, m * w**2, n, "--kp")
-    Kd = _gain(args.kd, 2 * m * w, n, "--kd")
+    if controller not in TASK:  # (the task laws' gains are per task row: _task_controller)
+        m = np.ones(n) if controller == "computed-torque" else \
+            np.diag(kd.mass_matrix(robot, goal))
+        Kp = _gain(args.kp, m * w**2, n, "--kp")
+        Kd = _gain(args.kd, 2 * m * w, n, "--kd")
     ref = None
-    if controller == "pd-gravity":
+    if controller in TASK:
+        ctl = _task_controller(kd, cli, robot, controller, goal, w, args, CartesianPD,
+                               OperationalSpace, Impedance)
+    elif controller == "pd-gravity":
         ctl = PDGravity(robot, Kp, Kd, goal)
     elif controller == "pd":
         ctl = PD(robot, Kp, Kd, goal)
@@ -169,8 +180,7 @@ def run(args) -> None:
     err = goal - qf
     data = {"robot": robot.name, "controller": controller, "success": bool(res.success),
             "message": res.message, "duration": args.duration, "rate": args.rate,
-            "Kp": np.broadcast_to(ctl.Kp.diagonal(), (n,)).tolist(),
-            "Kd": np.broadcast_to(ctl.Kd.diagonal(), (n,)).tolist(),
+            "Kp": ctl.Kp.diagonal().tolist(), "Kd": ctl.Kd.diagonal().tolist(),
             "q_final": qf.tolist(), "error": err.tolist(), "error_norm": float(np.linalg.norm(err)),
             "V_start": float(res.V[0]), "V_end": float(res.V[good[-1]]),
             "V_max_increase": rise, "energy_end": float(res.energy[good[-1]]),
@@ -186,6 +196,12 @@ def run(args) -> None:
              f"  error q* - q = {cli._fmt(err)}  (norm {np.linalg.norm(err):.3g})",
              f"  V: {res.V[0]:.6g} -> {res.V[good[-1]]:.6g}; largest step-to-step increase "
              f"{rise:.3g} ({verdict})"]
+    if res.task is not None:
+        pe = res.task.position_error[good[-1]]
+        data["task_position_error_end"] = float(pe)
+        data["task"] = res.task.message
+        lines.append(f"  tool ({ctl.axes}): position error at the end {pe:.3g} m; "
+                     f"{res.task.message}")
     if payload is not None:
         data["payload"] = payload
         lines.insert(1, f"  payload {payload['mass']:g} kg at {cli._fmt(payload['com'], 4)} m "
@@ -234,3 +250,37 @@ def run(args) -> None:
     cli._emit(args, data, "\n".join(lines))
     if not res.success:
         raise SystemExit(1)
+
+
+def _task_controller(kd, cli, robot, controller, goal, w, args, CartesianPD, OperationalSpace,
+                     Impedance):
+    """The task-space law to the tool's pose at ``goal``, gains placing the task's poles
+    near ``-w`` (Cartesian PD: times the task inertia's diagonal at ``goal``)."""
+    axes = "pose" if robot.n >= 6 else "position"
+    m = 6 if axes == "pose" else 3
+    X = kd.fk(robot, goal)
+    target = X if axes == "pose" else X[:3, 3]
+    scale = np.ones(m)
+    if controller == "cartesian-pd":
+        J = kd.jacobian(robot, goal)[:m]
+        A = J @ np.linalg.solve(kd.mass_matrix(robot, goal), J.T)
+        scale = 1.0 / np.maximum(np.diag(A), 1e-12)  # an inertia per task row (no inverse of A)
+    gains = []
+    for flag, values, default in (("--kp", args.kp, scale * w**2),
+                                  ("--kd", args.kd, scale * 2 * w)):
+        if values is None:
+            gains.append(default)
+        elif len(values) in (1, m):
+            gains.append(np.broadcast_to(np.asarray(values, dtype=float), (m,)))
+        else:
+            raise cli.CliError(f"{flag} takes one value or {m} (one per task row of the "
+                               f"{axes}), given {len(values)}")
+    Kp, Kd = gains
+    try:
+        if controller == "cartesian-pd":
+            return CartesianPD(robot, Kp, Kd, target, axes=axes)
+        if controller == "operational-space":
+            return OperationalSpace(robot, Kp, Kd, target, axes=axes)
+        return Impedance(robot, 1.0, Kd, Kp, target, axes=axes)  # unit mass: Kp, Kd per kg
+    except kd.KinedynError as exc:
+        raise cli.CliError(f"--controller {controller}: {exc}") from None
