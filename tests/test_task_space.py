@@ -264,6 +264,22 @@ def test_errors(make, error, match):
         make()
 
 
+def test_min_eigenvalue_kernel_against_lapack():
+    rng = np.random.default_rng(7)
+    for k in (1, 3, 6):
+        for _ in range(20):
+            A = rng.standard_normal((k, 7))
+            E = A @ A.T if rng.random() < 0.5 else A[:, :k] + A[:, :k].T
+            E[0] *= 1e-3 * rng.random()  # badly scaled rows too
+            E[:, 0] = E[0]
+            want = np.linalg.eigvalsh(E)[0]
+            got = CK.min_eigenvalue(np.array(E), k)
+            assert got == pytest.approx(want, abs=1e-13 * np.abs(E).max())
+    # a rank-deficient J J^T: zero to round-off
+    J = kd.jacobian(UR5, [0.3, -1.0, 0.0, -1.2, 1.2, 0.2])
+    assert abs(CK.min_eigenvalue(J @ J.T, 6)) < 1e-14
+
+
 def test_the_loop_knows_the_task_laws():
     assert {CartesianPD.code, OperationalSpace.code, Impedance.code} == set(CK.TASK_LAWS)
     # the posture and its gains sit where the kernel reads them

@@ -384,7 +384,7 @@ class _TaskController(Controller):
         smin = np.nanmin(sigma, axis=-1) if np.any(ok) else np.nan
         used = damped.any(axis=-1)
         fin = ok.all(axis=-1) if tau is None else (ok & np.all(np.isfinite(tau), -1)).all(-1)
-        s0, u0 = np.ravel(smin)[0], bool(np.ravel(used).any())
+        s0, u0 = np.nanmin(smin), bool(np.ravel(used).any())
         if self.inverts:
             msg = (f"smallest singular value of J {float(np.nanmin(smin)):.3g}; " + (
                 f"damped (below singular_threshold = {self.singular_threshold:g}) at "
@@ -596,9 +596,10 @@ class Impedance(OperationalSpace):
     stiffness ``Kd`` of the task: the closed loop ``Md e'' + Dd e' + Kd e = 0`` about the
     reference (for an external wrench ``F`` on the tool, measured by nothing here, it is
     ``Md e'' + Dd e' + Kd e = -Md Lambda^-1 F``: the apparent mass stays the arm's ``Lambda``
-    along ``F``). The law is :class:`OperationalSpace`'s with ``Kp = Md^-1 Kd`` and
-    ``Kd = Md^-1 Dd`` (attributes ``Kp``, ``Kd_acc``; the posture, damping near
-    singularities and the report alike).
+    along ``F``). The law is :class:`OperationalSpace`'s with the acceleration gains
+    ``Kp = Md^-1 Kd`` and ``Kd = Md^-1 Dd`` (the attributes ``Kp``, ``Kd``; the arguments
+    are kept as ``Md``, ``Dd`` and ``stiffness``), the posture, the damping near
+    singularities and the report alike.
 
     Lyapunov function, the impedance's energy: ``V = 1/2 ed^T Md ed + 1/2 e^T Kd e`` with
     ``Vdot = ed^T (Md ed' + Kd e) = -ed^T Dd ed <= 0``: exact for the position part (``e_p' =
@@ -626,15 +627,14 @@ class Impedance(OperationalSpace):
         m = self.m
         self.Md = _gain(Md, m, "Md")
         self.Dd = _gain(Dd, m, "Dd")
-        self.Kd_stiffness = _gain(Kd, m, "Kd")
+        self.stiffness = _gain(Kd, m, "Kd")
         Mi = np.linalg.inv(self.Md)
-        self.Kp = np.ascontiguousarray(Mi @ self.Kd_stiffness)
+        self.Kp = np.ascontiguousarray(Mi @ self.stiffness)
         self.Kd = np.ascontiguousarray(Mi @ self.Dd)
-        self.Kd_acc = self.Kd
 
     def V(self, t, q, qd, z=None):
         e, ed, _, _, _ = self._errors(t, q, qd)
-        return 0.5 * (_quad(self.Md, ed) + _quad(self.Kd_stiffness, e))
+        return 0.5 * (_quad(self.Md, ed) + _quad(self.stiffness, e))
 
     def Vdot(self, t, q, qd, z=None):
         _, ed, _, _, _ = self._errors(t, q, qd)
