@@ -49,3 +49,106 @@ def test_bench_certify_rows_of_an_unavailable_alpha(monkeypatch):
     assert len(alpha) == 1 and alpha[0]["value"] is None and "singular" in alpha[0]["note"]
     beta = [r for r in rows if r["what"] == "beta gap"][0]
     assert beta["value"] >= 0 and beta["bound"] >= beta["estimate"]
+
+
+# -- the articulated-body bound of alpha (kinedyn.properties.articulated) -------------------
+from scipy.optimize import minimize  # noqa: E402
+import pytest  # noqa: E402
+
+from kinedyn.errors import ModelError  # noqa: E402
+from kinedyn.properties import articulated as A  # noqa: E402
+from kinedyn.properties.certify import _domain  # noqa: E402
+
+
+def true_alpha(robot, lo, hi, samples=20000, seed=0):
+    """``min lambda_min(M)`` over the box: dense samples, then Nelder-Mead from the best 5
+    (clipped to the box): a value attained, so no rigorous bound may exceed it."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(lo, hi, (samples, robot.n))
+    lam = np.linalg.eigvalsh(kd.mass_matrix(robot, q))[:, 0]
+    f = lambda x: float(np.linalg.eigvalsh(kd.mass_matrix(robot, np.clip(x, lo, hi)))[0])  # noqa: E731
+    best = float(lam.min())
+    for x0 in q[np.argsort(lam)[:5]]:
+        res = minimize(f, x0, method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-16,
+                                                             "maxfev": 3000})
+        best = min(best, f(res.x))
+    return best
+
+
+@pytest.mark.parametrize("name", ["planar2r", "planar3r", "puma560", "ur5"])
+def test_the_recursion_is_exact_at_a_point(name):
+    """A box of radius 0 is a point: the recursion proves M > t I just below lambda_min(M)
+    and refuses just above it (the chain and the elimination are M itself)."""
+    robot = kd.models.load(name)
+    ch = A.chain(robot)
+    q = np.random.default_rng(3).uniform(-np.pi, np.pi, (5, robot.n))
+    lam = np.linalg.eigvalsh(kd.mass_matrix(robot, q))[:, 0]
+    ok, _, _ = A._passes(ch, q, np.zeros_like(q), lam * (1 - 1e-6))
+    assert ok.all()
+    ok, failed, _ = A._passes(ch, q, np.zeros_like(q), lam * (1 + 1e-6))
+    assert not ok.any() and (failed >= 0).all()
+
+
+@pytest.mark.parametrize("name, budget", [("planar2r", 50), ("puma560", 50), ("ur5", 300)])
+def test_bound_never_above_the_true_minimum(name, budget):
+    robot = kd.models.load(name)
+    dom = _domain(robot, None)
+    truth = true_alpha(robot, dom.lo, dom.hi)
+    ch = A.chain(robot)
+    res = A.alpha_bound(ch, (dom.lo, dom.hi), truth, budget=budget)
+    assert res.bound <= truth
+    # asked to prove more than is true (an estimate 3x too high), it must still not
+    # certify anything above the truth: the rungs above it fail on every box
+    res3 = A.alpha_bound(ch, (dom.lo, dom.hi), 3 * truth, budget=budget)
+    assert res3.bound <= truth
+
+
+def test_puma560_bound_within_2x_on_its_limit_box():
+    robot = kd.models.load("puma560")
+    dom = _domain(robot, None)
+    truth = true_alpha(robot, dom.lo, dom.hi)
+    res = A.alpha_bound(A.chain(robot), (dom.lo, dom.hi), truth, budget=50)
+    assert truth / 2 <= res.bound <= truth and res.converged
+
+
+def nearly_singular_2r(m1):
+    """SPEC.md's arm with link 1 of mass ``m1`` at its joint and link 2 a point mass at its
+    tip: ``det M = m1 m2 lc1^2 ... + (m2 l1 l2 sin q2)^2``, so ``lambda_min(M)`` dips to
+    about ``m1`` scale at ``q2 = 0`` and is large elsewhere."""
+    arm = kd.models.planar2r()
+    l1, l2 = arm.links
+    links = (dataclasses.replace(l1, mass=m1, com=np.zeros(3), inertia=np.zeros((3, 3))),
+             dataclasses.replace(l2, mass=1.0, com=np.array([1.0, 0.0, 0.0]),
+                                 inertia=np.zeros((3, 3))))
+    return arm.replace(links=links)
+
+
+@pytest.mark.parametrize("m1", [0.0, 1e-6, 1e-3])
+def test_a_wrong_proof_is_caught_where_m_nearly_singular(m1):
+    """The samples that set the target miss the dip at q2 = 0 (they stay where q2 > 1):
+    the bound must still stay below the true minimum, which sits in the dip."""
+    robot = nearly_singular_2r(m1)
+    lo, hi = np.array([-np.pi, -np.pi]), np.array([np.pi, np.pi])
+    truth = true_alpha(robot, lo, hi)
+    q = np.random.default_rng(0).uniform(1.0, np.pi, (256, 2))
+    missed = float(np.linalg.eigvalsh(kd.mass_matrix(robot, q))[:, 0].min())
+    assert missed > 2.5 * truth             # (the samples really missed it: 0.5 missed > truth)
+    res = A.alpha_bound(A.chain(robot), (lo, hi), missed, budget=400)
+    assert res.bound <= truth
+    if m1 == 0.0:
+        assert not res.bound > 0            # M is singular at q2 = 0: nothing positive
+
+
+def test_chain_refuses_what_it_does_not_model():
+    arm = kd.models.planar2r()
+    with pytest.raises(ModelError, match="revolute"):
+        A.chain(kd.models.load("scara"))
+    assert A.chain(arm).n == 2
+
+
+def test_chain_refuses_a_model_it_does_not_reproduce(monkeypatch):
+    arm = kd.models.planar2r()
+    real = kd.mass_matrix
+    monkeypatch.setattr(kd, "mass_matrix", lambda robot, q: 1.01 * real(robot, q))
+    with pytest.raises(ModelError, match="does not reproduce mass_matrix"):
+        A.chain(arm)

@@ -19,6 +19,7 @@ from scipy.optimize import minimize
 
 import kinedyn as kd
 from kinedyn.errors import ArgumentError, ModelError
+from kinedyn.properties import articulated as A
 from kinedyn.properties import bounds as B
 from kinedyn.properties.report import PropertyEntry, PropertyReport
 
@@ -400,6 +401,25 @@ def _scaled_alpha(polys, q, budget, rtol, client, box=None,
     return best, best_res
 
 
+_ALPHA_ARTICULATED = 0.25  # weight of the box budget of alpha's articulated-body route
+
+
+def _articulated_alpha(robot, dom, alpha_est, boxes) -> tuple[float, A.AlphaBound | None]:
+    """alpha's bound by the articulated-body recursion (:mod:`kinedyn.properties.articulated`):
+    each pivot against its own body, so the wrist of a 6- or 7-DoF arm is not lost in the
+    round-off of the shoulder. ``(-inf, None)`` where it does not apply (a model its chain
+    does not reproduce, or no positive estimate to aim at)."""
+    if not alpha_est > 0:
+        return -np.inf, None
+    try:
+        ch = A.chain(robot)
+    except ModelError:
+        return -np.inf, None
+    res = A.alpha_bound(ch, (dom.lo, dom.hi), alpha_est,
+                        budget=max(1, int(_ALPHA_ARTICULATED * boxes)))
+    return res.bound, res
+
+
 def _bounds(robot, est, boxes, rtol, client, progress, q, dom=None) -> tuple[dict, dict]:
     """The rigorous bounds of every constant over ``dom`` (None: the torus)."""
     dom = _domain(robot, "torus") if dom is None else dom
@@ -421,6 +441,9 @@ def _bounds(robot, est, boxes, rtol, client, progress, q, dom=None) -> tuple[dic
     if res is not None and a_s > out["alpha"]:
         # (the route that gave alpha's bound is the one whose budget the notes report)
         out["alpha"], info["alpha"] = a_s, res
+    a_r, res = _articulated_alpha(robot, dom, est["alpha"], boxes)
+    if res is not None and a_r > out["alpha"]:
+        out["alpha"], info["alpha"] = a_r, res
     # M's expansion is symmetric to within its margin: sum_k ||A_k - A_k^T||_F + its pad
     # bounds max_q ||M(q) - M(q)^T||_F, a proof of the symmetry of the model
     PM = polys["M"]

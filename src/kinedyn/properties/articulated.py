@@ -1,0 +1,359 @@
+"""A rigorous lower bound of ``alpha = min_q lambda_min(M(q))`` by the articulated-body recursion.
+
+Why the other route struggles on a 6- or 7-DoF arm: ``lambda_min(M)`` of a real arm is about
+1e-3 of ``lambda_max(M)`` (the wrist against the shoulder), so any additive bound of the
+form ``lambda_min(M(q)) >= lambda_min(M(c)) - ||M(q) - M(c)||`` needs the whole matrix to
+1e-3 of its largest entry, boxes of a few hundredths of a radian in 5 or 6 joints.
+
+The method, and why it is guaranteed
+------------------------------------
+``M(q) - t I`` is the mass matrix of the same chain with an armature ``-t`` at every joint.
+Its kinetic-energy form ``x^T (M - t I) x = sum_k v_k^T I_k v_k - t |x|^2``, with body
+velocities ``v_k = X_k(q_k) v_{k-1} + S_k x_k`` (``v_0 = 0``, spatial inertias ``I_k`` and
+screws ``S_k`` constant in the link frames), is minimised over ``x_n``, then ``x_{n-1}``, ...:
+that is Featherstone's articulated-body recursion run with the armature ``-t``,
+
+    P_n = I_n,   d_k = S_k^T P_k S_k - t,   Q_k = P_k - P_k S_k S_k^T P_k / d_k,
+    P_{k-1} = I_{k-1} + X_k(q_k)^T Q_k X_k(q_k),
+
+and it is block Gaussian elimination of ``M - t I`` from the tip: ``M(q) - t I`` is positive
+definite iff every pivot ``d_k(q) > 0``. Each pivot is measured against its own body (the
+wrist's ``d_n`` is the wrist's inertia about its axis), so nothing is swamped.
+
+On a box of joint space, constant lower bounds ``L_k <= P_k(q)`` (Loewner order) for every
+``q`` in the box follow from the tip down: ``L_n = I_n``; if ``delta_k = S_k^T L_k S_k - t
+> 0`` then ``d_k(q) >= delta_k > 0`` and ``Q_k(q) >= shorted(L_k)`` (``v^T Q v = min_x
+(v + S x)^T P (v + S x) - t x^2``, a minimum of functions that grow with ``P``); and
+``X_k(theta)^T Q X_k(theta)``, the transform of a constant matrix by a rotation of the joint
+by ``theta``, is a trigonometric polynomial of degree 2 in ``theta`` (five samples give its
+coefficients exactly): on ``theta = c + phi``, ``|phi| <= r``, it is ``Y(c) + A1 (cos phi -
+1) + B1 sin phi + A2 (cos 2 phi - 1) + B2 sin 2 phi``, and ``s N >= mid N - rad |N|`` for a
+scalar ``s`` in ``[mid - rad, mid + rad]`` (``|N|`` the matrix absolute value) bounds each
+term below. So every ``delta_k > 0`` on the box proves ``M(q) > t I`` on the whole box.
+
+Branch and bound splits the boxes that fail; each box's value is the largest ``t`` of a
+bisection that passes (any passing ``t`` is a proof on that box); the bound is the least
+value over the boxes. Round-off is covered by a relative margin of ``1e-12`` (100 times
+the worst accumulated error of these few 6 x 6 products, eigendecompositions and 5-point
+transforms): each ``L`` is lowered by ``1e-12`` times the sum of the Frobenius norms of the
+matrices it is made of (times the 6 x 6 identity), and each pivot must exceed ``1e-12 (|S|^T
+|L| |S| + |t|)``. The chain (frames, screws, inertias) is checked against the compiled
+``mass_matrix`` at random configurations before anything is proved from it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinedyn.errors import ModelError
+
+__all__ = ["Chain", "chain", "alpha_bound", "AlphaBound"]
+
+_MARGIN = 1e-12   # relative round-off margin of every Loewner bound and pivot (see above)
+_BISECT = 12      # bisection steps of a box's t (resolution 2^-12 of the bracket)
+_REG = 1e-6       # G's floor, relative to its largest eigenvalue (any G > 0 is valid)
+_FIVE = 2 * np.pi * np.arange(5) / 5
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """``[v]x`` for ``v`` ``(..., 3)`` → ``(..., 3, 3)``."""
+    z = np.zeros(v.shape[:-1])
+    return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1),
+                     np.stack([v[..., 2], z, -v[..., 0]], -1),
+                     np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
+
+
+def _motion(R: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The motion transform ``X_{B<-A}`` ``(..., 6, 6)`` of the pose ``(R, d)`` of frame B in
+    frame A: ``[w; v]`` at A's origin in A's axes → at B's origin in B's axes."""
+    Rt = np.swapaxes(R, -1, -2)
+    X = np.zeros(R.shape[:-2] + (6, 6))
+    X[..., :3, :3] = Rt
+    X[..., 3:, 3:] = Rt
+    X[..., 3:, :3] = -Rt @ _skew(d)
+    return X
+
+
+def _rotation(a: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Rodrigues: rotation by ``theta`` ``(...)`` about the unit ``a`` ``(3,)``."""
+    K = _skew(a)
+    th = np.asarray(theta, dtype=float)[..., None, None]
+    return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * (K @ K)
+
+
+def _spatial_inertia(mass: float, com: np.ndarray, Ic: np.ndarray) -> np.ndarray:
+    """``[[Ic - m [c]x^2, m [c]x], [-m [c]x, m 1]]`` about the link origin, rows ``[w; v]``."""
+    C = _skew(np.asarray(com, dtype=float))
+    out = np.zeros((6, 6))
+    out[:3, :3] = np.asarray(Ic, dtype=float) - mass * C @ C
+    out[:3, 3:] = mass * C
+    out[3:, :3] = -mass * C
+    out[3:, 3:] = mass * np.eye(3)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Chain:
+    """A chain of revolute joints in link frames: ``XG[k]`` ``(6, 6)`` the motion transform of
+    joint ``k``'s fixed part (its origin), ``axis[k]``, ``point[k]`` ``(3,)`` its line in the
+    child frame, ``S[k]`` ``(6,)`` its screw ``[a; p x a]`` there, ``I[k]`` ``(6, 6)`` link
+    ``k``'s spatial inertia about its origin."""
+
+    XG: np.ndarray
+    axis: np.ndarray
+    point: np.ndarray
+    S: np.ndarray
+    I: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.S)
+
+    def joint(self, k: int, theta: np.ndarray) -> np.ndarray:
+        """``X_k(theta)`` ``(..., 6, 6)``: motion from link ``k - 1``'s frame to link ``k``'s."""
+        R = _rotation(self.axis[k], theta)
+        p = self.point[k]
+        XR = _motion(R, p - R @ p)
+        return XR @ self.XG[k]
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """``M(q)`` ``(n, n)`` from the chain (CRBA in link frames), the check of the chain."""
+        n = self.n
+        X = [self.joint(k, q[k]) for k in range(n)]
+        M = np.zeros((n, n))
+        for k in range(n):
+            J = np.zeros((6, n))          # link k's body Jacobian
+            for j in range(k + 1):
+                col = self.S[j]
+                for i in range(j + 1, k + 1):
+                    col = X[i] @ col
+                J[:, j] = col
+            M += J.T @ self.I[k] @ J
+        return M
+
+
+def chain(robot) -> Chain:
+    """The :class:`Chain` of ``robot``, checked against ``mass_matrix`` and ``link_poses``.
+
+    Raises:
+        ModelError: for a joint that is not revolute (or has a gear), a tree, or a model
+            the chain does not reproduce (then there is no bound by this route).
+    """
+    import kinedyn as kd
+
+    n = robot.n
+    for j in robot.joints:
+        if j.kind != "revolute" or j.gear != 1.0:
+            raise ModelError(f"joint {j.name!r} is {j.kind} (gear {j.gear}): the "
+                             "articulated-body bound needs revolute joints without gears",
+                             j.name, j.kind)
+    XG, axis, point, S, I = [], [], [], [], []
+    for j, link in zip(robot.joints, robot.links):
+        T = np.asarray(j.origin, dtype=float)
+        XG.append(_motion(T[:3, :3], T[:3, 3]))
+        a = np.asarray(j.axis, dtype=float)
+        p = np.asarray(j.point, dtype=float)
+        axis.append(a)
+        point.append(p)
+        S.append(np.concatenate([a, np.cross(p, a)]))
+        I.append(_spatial_inertia(float(link.mass), link.com, link.inertia))
+    ch = Chain(np.array(XG), np.array(axis), np.array(point), np.array(S), np.array(I))
+    rng = np.random.default_rng(12345)
+    qs = rng.uniform(-np.pi, np.pi, (8, n))
+    Mk = kd.mass_matrix(robot, qs)
+    scale = float(np.abs(Mk).max()) + 1e-300
+    err = max(float(np.abs(ch.mass_matrix(q) - m).max()) for q, m in zip(qs, Mk))
+    if not err <= 1e-9 * scale:
+        raise ModelError(f"robot {robot.name!r}: its link-frame chain does not reproduce "
+                         f"mass_matrix (error {err:.3g} of {scale:.3g}; a tree or a base "
+                         "offset this route does not model)", robot.name, err)
+    return ch
+
+
+# -- the bound on boxes --------------------------------------------------------------------
+def _fro(A: np.ndarray) -> np.ndarray:
+    return np.sqrt((A * A).sum((-1, -2)))
+
+
+def _intervals(r: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(mid, rad)`` of ``cos phi - 1``, ``sin phi``, ``cos 2 phi - 1``, ``sin 2 phi`` over
+    ``|phi| <= r`` ``(B,)``."""
+    lo1 = np.cos(np.minimum(r, np.pi)) - 1.0
+    s1 = np.sin(np.minimum(r, np.pi / 2))
+    lo2 = np.cos(np.minimum(2 * r, np.pi)) - 1.0
+    s2 = np.sin(np.minimum(2 * r, np.pi / 2))
+    return [(lo1 / 2, -lo1 / 2), (0 * r, s1), (lo2 / 2, -lo2 / 2), (0 * r, s2)]
+
+
+def _sym(A):
+    return 0.5 * (A + np.swapaxes(A, -1, -2))
+
+
+def _shorted(L, S, d):
+    """``L - (L S)(L S)^T / d`` ``(B, 6, 6)``, and the Frobenius size of what it is made of."""
+    u = L @ S
+    return L - u[:, :, None] * u[:, None, :] / d[:, None, None], \
+        _fro(L) + (u * u).sum(-1) / np.abs(d)
+
+
+def _rotated(ch: Chain, k: int, Q: np.ndarray, c: np.ndarray):
+    """``Y(c + phi) = X_R(c + phi)^T Q X_R(c + phi)`` (``X_R`` joint ``k``'s rotation about its
+    line) as ``Y(c) + A1 (cos phi - 1) + B1 sin phi + A2 (cos 2 phi - 1) + B2 sin 2 phi``:
+    ``(Y(c), [A1, B1, A2, B2])``. Degree 2 in the angle, so five samples give it exactly."""
+    XR = np.array([_motion(R, ch.point[k] - R @ ch.point[k])
+                   for R in _rotation(ch.axis[k], _FIVE)])                     # (5, 6, 6)
+    Ys = np.einsum("jba,ibc,jcd->ijad", XR, Q, XR)                             # (B, 5, 6, 6)
+    e1 = np.exp(-1j * _FIVE)
+    Y0 = _sym(Ys.mean(1))
+    W1 = np.einsum("j,ijad->iad", e1, Ys) * (2 / 5) * np.exp(1j * c)[:, None, None]
+    W2 = np.einsum("j,ijad->iad", e1 ** 2, Ys) * (2 / 5) * np.exp(2j * c)[:, None, None]
+    terms = [_sym(W1.real), _sym(-W1.imag), _sym(W2.real), _sym(-W2.imag)]
+    return Y0 + terms[0] + terms[2], terms
+
+
+def _passes(ch: Chain, centers: np.ndarray, radii: np.ndarray, t: np.ndarray):
+    """For boxes ``centers +- radii`` ``(B, n)`` and shifts ``t`` ``(B,)``: True where the
+    recursion proves ``M(q) > t I`` on the whole box; the level (joint index) that failed
+    (-1 where none did); and ``(B, n)`` what each joint's range cost (its relative loss,
+    the measure of which joint to split)."""
+    B, n = centers.shape
+    L = np.broadcast_to(ch.I[n - 1], (B, 6, 6)).copy()
+    Lc = L.copy()   # the same recursion at the box centre (exact): the scale of the losses
+    eye = np.eye(6)
+    ok = np.ones(B, bool)
+    failed = np.full(B, -1)
+    cost = np.zeros((B, n))
+    for k in range(n - 1, -1, -1):
+        S = ch.S[k]
+        d = L @ S @ S - t
+        tol = _MARGIN * (np.abs(L) @ np.abs(S) @ np.abs(S) + np.abs(t))
+        bad = ok & ~(d > tol)
+        failed[bad] = k
+        ok &= ~bad
+        if k == 0 or not ok.any():
+            break
+        Q, size = _shorted(L, S, np.where(ok, d, 1.0))
+        Q -= (_MARGIN * size)[:, None, None] * eye
+        dc = Lc @ S @ S - t
+        Qc, _ = _shorted(Lc, S, np.where(dc > 0, dc, 1.0))
+        c = centers[:, k]
+        low, terms = _rotated(ch, k, Q, c)
+        Yc, _ = _rotated(ch, k, Qc, c)
+        size = _fro(low)
+        # |s N| <= G^1/2 |G^-1/2 N G^-1/2| G^1/2 for |s| <= 1 and any G > 0. G = |Y| at the
+        # centre (exact, plus 1e-6 of its size) measures each term against the matrix it
+        # perturbs: a coupling of kg m does not eat a rotational block of kg m^2
+        wg, Vg = np.linalg.eigh(Yc)
+        wg = np.abs(wg) + _REG * np.abs(wg).max(-1, keepdims=True) + 1e-300
+        Gh = (Vg * np.sqrt(wg)[..., None, :]) @ np.swapaxes(Vg, -1, -2)
+        Gi = (Vg / np.sqrt(wg)[..., None, :]) @ np.swapaxes(Vg, -1, -2)
+        for (mid, rad), N in zip(_intervals(radii[:, k]), terms):
+            w, V = np.linalg.eigh(_sym(Gi @ N @ Gi))
+            absN = Gh @ ((V * np.abs(w)[..., None, :]) @ np.swapaxes(V, -1, -2)) @ Gh
+            low = low + mid[:, None, None] * N - rad[:, None, None] * absN
+            size = size + _fro(N) + _fro(absN)
+            cost[:, k] += (np.abs(mid) + rad) * np.abs(w).max(-1)
+        XG = ch.XG[k]
+        L = ch.I[k - 1] + XG.T @ low @ XG
+        L -= (_MARGIN * (_fro(ch.I[k - 1]) + np.linalg.norm(XG, 2) ** 2 * size))[:, None,
+                                                                                 None] * eye
+        L = _sym(L)
+        Lc = _sym(ch.I[k - 1] + XG.T @ Yc @ XG)
+    return ok, failed, cost
+
+
+@dataclass(frozen=True)
+class AlphaBound:
+    """The outcome of :func:`alpha_bound`: ``bound <= min_box lambda_min(M(q))``.
+
+    Attributes:
+        bound: the rigorous lower bound [kg m^2] (``-inf`` when no box passed any shift).
+        boxes: boxes evaluated (each by a bisection of ``_BISECT`` shifts).
+        converged: True when every box reached ``(1 - rtol) alpha_est`` (else the budget
+            ran out first).
+    """
+
+    bound: float
+    boxes: int
+    converged: bool
+
+
+_LADDER = (-1.0, 0.0, 0.5, 0.7, 0.85, 0.95)  # the shifts tried, as fractions of alpha_est
+
+
+def _box_values(ch, centers, radii, top):
+    """The largest shift ``f top`` of ``_LADDER`` that passes on each box (``-inf`` where
+    none does), and the joint to split: the one whose range cost most in the pivots below
+    the level that failed at the next rung."""
+    B, n = centers.shape
+    good = np.full(B, -np.inf)
+    live = np.ones(B, bool)
+    fail_at = np.zeros(B, int)
+    cost = np.zeros((B, n))
+    for f in _LADDER:
+        idx = np.flatnonzero(live)
+        if not len(idx):
+            break
+        ok, failed, cst = _passes(ch, centers[idx], radii[idx], np.full(len(idx), f * top))
+        good[idx[ok]] = f * top
+        down = idx[~ok]
+        fail_at[down] = failed[~ok]
+        cost[down] = cst[~ok]
+        live[down] = False
+    cols = np.arange(n)[None, :]
+    weight = np.where((cols > np.maximum(fail_at, 0)[:, None]) & (radii > 0), cost, -1.0)
+    return good, np.argmax(weight, axis=1)
+
+
+def alpha_bound(ch: Chain, box: tuple[np.ndarray, np.ndarray], alpha_est: float, *,
+                budget: int = 4000) -> AlphaBound:
+    """A rigorous lower bound of ``min lambda_min(M(q))`` over ``lo <= q <= hi``.
+
+    Args:
+        ch: the :class:`Chain` (see :func:`chain`).
+        box: ``(lo, hi)`` each ``(n,)`` [rad]; a range of a whole turn or more is the turn.
+        alpha_est: a sampled value of ``lambda_min(M)`` in the box [kg m^2], > 0: the shifts
+            tried are fractions of it (``_LADDER``).
+        budget: the largest number of boxes to evaluate.
+
+    The boxes below the goal are split, the goal climbing the ladder from ``alpha_est / 2``
+    once every box has reached it; the bound is the least value of the boxes at the end.
+    """
+    lo, hi = (np.asarray(b, dtype=float) for b in box)
+    span = np.minimum(hi - lo, 2 * np.pi)
+    centers = np.where(hi - lo >= 2 * np.pi, 0.0, (lo + hi) / 2)[None].copy()
+    radii = (span / 2)[None].copy()
+    radii[:, 0] = 0.0  # (M does not depend on q_1)
+    top = float(alpha_est)
+    goals = [f * top for f in _LADDER if f >= 0.5]
+    vals, split = _box_values(ch, centers, radii, top)
+    total = 1
+    while True:
+        while goals and np.all(vals >= goals[0]):
+            goals.pop(0)
+        if not goals:
+            break
+        idx = np.flatnonzero(vals < goals[0])
+        room = (budget - total) // 2
+        if room < 1:
+            break
+        if len(idx) > room:
+            idx = idx[np.argsort(vals[idx], kind="stable")[:room]]  # the worst decide the bound
+        rest = np.setdiff1d(np.arange(len(vals)), idx)
+        c, r, j = centers[idx], radii[idx].copy(), split[idx]
+        rows = np.arange(len(idx))
+        half = r[rows, j] / 2
+        r[rows, j] = half
+        a, b = c.copy(), c.copy()
+        a[rows, j] -= half
+        b[rows, j] += half
+        newc, newr = np.concatenate([a, b]), np.concatenate([r, r])
+        v, sp = _box_values(ch, newc, newr, top)
+        v = np.maximum(v, np.concatenate([vals[idx], vals[idx]]))  # (a child lies in its parent)
+        total += len(newc)
+        centers = np.concatenate([centers[rest], newc])
+        radii = np.concatenate([radii[rest], newr])
+        vals = np.concatenate([vals[rest], v])
+        split = np.concatenate([split[rest], sp])
+    return AlphaBound(float(vals.min()), total, not goals)
