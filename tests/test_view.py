@@ -403,3 +403,40 @@ def test_default_camera_frames_the_arm():
         v = p - cam["position"]
         ang = np.arccos(v @ d / np.linalg.norm(v) / np.linalg.norm(d))
         assert ang < 0.5 * cam["fov"]
+
+
+# -- the tour's opening picture (issue 23, item 4) ------------------------------------------
+def test_tour_opens_with_a_picture_of_its_arm(tmp_path, monkeypatch):
+    from kinedyn import tour
+
+    text = tour.picture(str(tmp_path))
+    page = tmp_path / tour.PICTURE
+    assert str(page) in text and "no network needed" in text
+    rec = _recording(page.read_text(encoding="utf-8"))
+    names = {m.get("name") for _, m in rec["messages"]}
+    assert {f"/robot/f{k}" for k in range(7)} <= names
+    # the arm is at the q the tour's kinematics section talks about
+    X = kd.link_poses(kd.models.load("puma560"), np.array(tour.PUMA_Q))
+    pos = {m["name"]: m["position"] for _, m in rec["messages"]
+           if m.get("type") == "SetPositionMessage"}
+    np.testing.assert_allclose(pos["/robot/f6"], X[6, :3, 3], atol=1e-9)
+    monkeypatch.chdir(tmp_path)
+    first = next(iter(tour.sections()))  # the tour starts with it
+    assert first.startswith("== The arm of this tour")
+
+
+def test_tour_without_the_extra_says_how_to_get_it(tmp_path, monkeypatch):
+    import importlib
+
+    from kinedyn import tour
+
+    real = importlib.import_module
+
+    def no_viser(name, *a, **k):
+        if name == "viser":
+            raise ImportError("No module named 'viser'")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(importlib, "import_module", no_viser)
+    text = tour.picture(str(tmp_path))
+    assert "install kinedyn[view]" in text and not (tmp_path / tour.PICTURE).exists()

@@ -26,6 +26,36 @@ def _head(title: str) -> str:
     return f"== {title} " + "=" * max(0, 74 - len(title))
 
 
+#: The tour's opening picture, written to the current folder.
+PICTURE = "kinedyn-tour-puma560.html"
+#: The configuration the kinematics section puts the PUMA 560 in [rad].
+PUMA_Q = (0.0, 0.7854, 3.1416, 0.0, 0.7854, 0.0)
+
+
+def picture(folder: str | None = None) -> str:
+    """The arm the tour talks about (the PUMA 560, at the kinematics section's q) as one
+    HTML page that opens offline in a browser (:func:`kinedyn.view.to_html`): written to
+    :data:`PICTURE` in ``folder`` (default the current one). Nothing is opened or kept
+    running; without the ``view`` extra the text says how to get it."""
+    path = os.path.join(folder or os.getcwd(), PICTURE)
+    head = _head("The arm of this tour")
+    try:
+        from kinedyn.view import _deps
+
+        _deps.viser()
+        _deps.trimesh()
+    except ImportError:
+        return f"{head}\n  (install kinedyn[view] for a 3-D picture of the puma560 in HTML)"
+    scene = kd.view.scene("puma560", np.array(PUMA_Q))
+    try:
+        page = scene.to_html(path)
+    except OSError as exc:  # a read-only folder: the tour goes on without its picture
+        return f"{head}\n  (could not write {path}: {exc.strerror})"
+    return (f"{head}\npuma560 at q = {np.array(PUMA_Q)}, its frames and centres of mass: "
+            f"{path}\n  ({len(page) / 1e6:.1f} MB, one self-contained page: open it in a "
+            "browser, no network needed; `kinedyn view MODEL` shows any arm with sliders)")
+
+
 def models() -> str:
     lines = [_head("Built-in robots (kd.models)")]
     for name in kd.models.names():
@@ -41,7 +71,7 @@ def kinematics() -> str:
     x1 = np.cos(q[0]) + 0.8 * np.cos(q.sum())
     x2 = np.sin(q[0]) + 0.8 * np.sin(q.sum())
     puma = kd.models.load("puma560")
-    qp = np.array([0.0, 0.7854, 3.1416, 0.0, 0.7854, 0.0])
+    qp = np.array(PUMA_Q)
     Xp = kd.fk(puma, qp)
     J = kd.jacobian(puma, qp)
     sv = np.linalg.svd(J, compute_uv=False)
@@ -264,6 +294,7 @@ def sections() -> Iterator[str]:
     cached on disk), so a first tour takes longer than the next ones."""
     t0 = time.perf_counter()
     with np.printoptions(precision=4, suppress=True):
+        yield picture()
         for section in SECTIONS:
             yield section()
     yield f"(tour done in {time.perf_counter() - t0:.1f} s)"

@@ -137,8 +137,9 @@ def populate(server, scene, camera: dict | None = None) -> Handles:
         seg = np.stack([scene.path[:-1], scene.path[1:]], axis=1)
         api.add_line_segments("/tool_path", seg.astype(np.float32), colors=(25, 115, 215),
                               thickness=size / 150)
-    api.add_grid("/ground", width=3 * size, height=3 * size, cell_size=size / 8,
-                 section_size=size / 2, plane="xy", position=(0.0, 0.0, 0.0))
+    if scene.ground:
+        api.add_grid("/ground", width=3 * size, height=3 * size, cell_size=size / 8,
+                     section_size=size / 2, plane="xy", position=(0.0, 0.0, 0.0))
     cam = camera or default_camera(scene)
     server.initial_camera.position = tuple(cam["position"])
     server.initial_camera.look_at = tuple(cam["look_at"])

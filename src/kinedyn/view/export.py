@@ -62,7 +62,7 @@ def _frames(motion, fps: float) -> np.ndarray:
     return np.unique(np.clip(np.searchsorted(t, grid), 0, len(t) - 1))
 
 
-def to_html(scene_or_robot, path: str | os.PathLike | None = None, *, camera: dict | None = None,
+def to_html(scene_or_robot, file: str | os.PathLike | None = None, *, camera: dict | None = None,
             fps: float = 30.0, dark: bool = False, **scene_kwargs) -> str:
     """One HTML page that shows the scene, and plays its motion, with no network.
 
@@ -70,7 +70,8 @@ def to_html(scene_or_robot, path: str | os.PathLike | None = None, *, camera: di
         scene_or_robot: a :class:`~kinedyn.view.Scene`, or a robot (or a built-in model's
             name) with the keyword arguments of :func:`kinedyn.view.scene` (``q``,
             ``motion``, ``path``, ``meshes``, ...).
-        path: a file to write the page to (UTF-8), or None.
+        file: a file to write the page to (UTF-8), or None. (Not ``path``: that is the
+            scene's tool path.)
         camera: ``position``, ``look_at`` [m], ``up``, vertical ``fov`` [rad] of the initial
             view; default :func:`kinedyn.view._draw.default_camera` (the arm, framed).
         fps: [1/s] frames per second of motion kept in the file.
@@ -107,15 +108,15 @@ def to_html(scene_or_robot, path: str | os.PathLike | None = None, *, camera: di
                 rec.insert_sleep(float(t[b] - t[a]))
                 set_q(handles, sc, sc.motion.q[b])
         page = rec.as_html(dark_mode=dark)
-    if path is not None:
-        Path(path).write_text(page, encoding="utf-8")
+    if file is not None:
+        Path(file).write_text(page, encoding="utf-8")
     return page
 
 
-def save_html(path: str | os.PathLike, scene_or_robot, **kwargs) -> str:
-    """:func:`to_html` written to ``path``; returns the path."""
-    to_html(scene_or_robot, path, **kwargs)
-    return str(path)
+def save_html(file: str | os.PathLike, scene_or_robot, **kwargs) -> str:
+    """:func:`to_html` written to ``file``; returns its name."""
+    to_html(scene_or_robot, file, **kwargs)
+    return str(file)
 
 
 def iframe(page: str, height: int = 480) -> str:

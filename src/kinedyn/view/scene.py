@@ -19,7 +19,7 @@ Where the shapes come from:
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
@@ -73,6 +73,7 @@ class Scene:
         meshes: where the shapes came from: ``"visual"`` or ``"collision"`` (a URDF's),
             or ``"primitives"``.
         size: [m] the arm's reach at ``q`` (sizes the frames, markers and camera).
+        ground: draw a grid in the base's xy plane.
         problems: one line per shape that could not be drawn (a mesh file not found).
         success: True when every shape asked for is drawn.
         message: what was drawn, and what was not.
@@ -90,7 +91,7 @@ class Scene:
     problems: tuple[str, ...] = ()
     success: bool = True
     message: str = ""
-    camera: dict = field(default_factory=dict)
+    ground: bool = True
 
     def frame_poses(self, q=None) -> np.ndarray:
         """``(n + 1, 4, 4)`` the base and link frames at ``q`` (default :attr:`q`)."""
@@ -112,11 +113,12 @@ class Scene:
         total = (m @ c) / m.sum() if m.sum() > 0 else c.mean(axis=0)
         return c, total
 
-    def to_html(self, path=None, **kwargs) -> str:
-        """One self-contained HTML page of the scene (see :func:`kinedyn.view.to_html`)."""
+    def to_html(self, file=None, **kwargs) -> str:
+        """One self-contained HTML page of the scene, written to ``file`` if given (see
+        :func:`kinedyn.view.to_html`)."""
         from kinedyn.view.export import to_html
 
-        return to_html(self, path, **kwargs)
+        return to_html(self, file, **kwargs)
 
     def show(self, **kwargs):
         """The live viewer in the browser (see :func:`kinedyn.view.show`)."""
@@ -266,7 +268,7 @@ def _builtin_offsets(robot, urdf_robot, X_KU: np.ndarray) -> list[np.ndarray] | 
 
 def scene(robot, q=None, *, urdf=None, meshes: str | None = "visual", frames: bool = True,
           com: bool = True, path=None, motion=None, fps: float = 30.0,
-          package_paths: Sequence[str] = ()) -> Scene:
+          package_paths: Sequence[str] = (), ground: bool = True) -> Scene:
     """The :class:`Scene` of a robot: its meshes (or primitives), frames, centre of mass, path.
 
     Args:
@@ -285,6 +287,7 @@ def scene(robot, q=None, *, urdf=None, meshes: str | None = "visual", frames: bo
             trajectory (sampled at ``fps``), or ``(t, q)`` with ``t`` ``(T,)``, ``q`` ``(T, n)``.
         fps: [1/s] samples per second of a trajectory.
         package_paths: more folders to look for a URDF's ``package://NAME`` in.
+        ground: draw a grid in the base's xy plane.
 
     Returns:
         The :class:`Scene`; ``success`` is False (and ``problems`` says why) when a mesh
@@ -326,7 +329,7 @@ def scene(robot, q=None, *, urdf=None, meshes: str | None = "visual", frames: bo
     if problems:
         msg += f"; {len(problems)} shape(s) not drawn: " + "; ".join(problems[:3])
     return Scene(robot, q, tuple(visuals), bool(frames), bool(com), p, mot, kind, size,
-                 tuple(problems), not problems, msg)
+                 tuple(problems), not problems, msg, bool(ground))
 
 
 def _from_urdf(robot, name, urdf, meshes, package_paths):
