@@ -32,7 +32,7 @@ FLOORS = [
     ("symbolic", "trajectory", "kinedyn"),
     ("identification", "properties"),
     ("control",),
-    ("plot",),
+    ("plot", "view"),
     ("tour", "_selfbench", "_warmup"),
     ("cli", "commands", "__main__"),
 ]

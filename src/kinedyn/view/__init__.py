@@ -19,8 +19,9 @@ that needs them says which extra to install.
 >>> s.meshes, s.success
 ('primitives', True)
 """
-from kinedyn.view.export import iframe, save_html, to_html
-from kinedyn.view.live import Viewer, play, show, teach
+from kinedyn.view.api import play, save_html, show, teach, to_html
+from kinedyn.view.export import iframe
+from kinedyn.view.live import Viewer
 from kinedyn.view.meshes import Geometry, Visual, resolve
 from kinedyn.view.scene import Motion, Scene, scene
 

@@ -95,7 +95,7 @@ def default_camera(scene, width: int = 800, height: int = 600) -> dict:
     fov = np.deg2rad(50.0)
     direction = np.array([1.0, 0.75, 0.55])
     direction /= np.linalg.norm(direction)
-    dist = radius / np.sin(0.5 * fov) * 1.05
+    dist = radius / np.sin(0.5 * fov) * 1.25  # a margin: the meshes stand out of the frames
     return dict(position=target + dist * direction, look_at=target, up=np.array([0, 0, 1.0]),
                 fov=float(fov), width=int(width), height=int(height))
 

@@ -6,7 +6,7 @@ a single page with the JavaScript inlined, with that recording in it as base64: 
 fetched when it opens (tests/test_view_browser.py renders it in headless Chromium with every
 host name unresolvable and checks the page asked for nothing). Recording needs a viser
 server object: one is made on a free port of 127.0.0.1, no browser ever connects to it, and
-it is stopped before :func:`to_html` returns.
+it is stopped before :func:`record` returns.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ import numpy as np
 
 from kinedyn.errors import ArgumentError
 
-__all__ = ["to_html", "save_html", "iframe", "MAX_FRAMES"]
+__all__ = ["record", "iframe", "recording_server", "MAX_FRAMES"]
 
 #: The most frames an animation keeps (a longer motion is sampled evenly, at most ``fps``
 #: frames per second of it): each frame is ``n + 1`` poses in the file.
@@ -62,39 +62,12 @@ def _frames(motion, fps: float) -> np.ndarray:
     return np.unique(np.clip(np.searchsorted(t, grid), 0, len(t) - 1))
 
 
-def to_html(scene_or_robot, file: str | os.PathLike | None = None, *, camera: dict | None = None,
-            fps: float = 30.0, dark: bool = False, **scene_kwargs) -> str:
-    """One HTML page that shows the scene, and plays its motion, with no network.
-
-    Args:
-        scene_or_robot: a :class:`~kinedyn.view.Scene`, or a robot (or a built-in model's
-            name) with the keyword arguments of :func:`kinedyn.view.scene` (``q``,
-            ``motion``, ``path``, ``meshes``, ...).
-        file: a file to write the page to (UTF-8), or None. (Not ``path``: that is the
-            scene's tool path.)
-        camera: ``position``, ``look_at`` [m], ``up``, vertical ``fov`` [rad] of the initial
-            view; default :func:`kinedyn.view._draw.default_camera` (the arm, framed).
-        fps: [1/s] frames per second of motion kept in the file.
-        dark: the viewer's dark theme.
-
-    Returns:
-        The page (a few MB with meshes: the viewer's script is about 0.8 MB).
-
-    >>> import kinedyn as kd
-    >>> page = kd.view.to_html("planar2r", meshes=None, q=[0.3, 0.5])
-    >>> page.startswith("<!doctype html>") and "__VISER_EMBED_DATA__" in page
-    True
-    """
+def record(sc, file: str | os.PathLike | None = None, *, camera: dict | None = None,
+           fps: float = 30.0, dark: bool = False) -> str:
+    """The page of the :class:`~kinedyn.view.Scene` ``sc`` (see :func:`kinedyn.view.to_html`,
+    which also takes a robot)."""
     from kinedyn.view._draw import populate, set_q
-    from kinedyn.view.scene import Scene, scene
 
-    if isinstance(scene_or_robot, Scene):
-        if scene_kwargs:
-            raise ArgumentError("scene_kwargs", sorted(scene_kwargs), "a Scene is already "
-                                "built; pass these to kinedyn.view.scene instead")
-        sc = scene_or_robot
-    else:
-        sc = scene(scene_or_robot, **scene_kwargs)
     if not (np.isfinite(fps) and fps > 0):
         raise ArgumentError("fps", fps, f"expected a positive number of frames per second, "
                             f"given {fps!r}")
@@ -111,12 +84,6 @@ def to_html(scene_or_robot, file: str | os.PathLike | None = None, *, camera: di
     if file is not None:
         Path(file).write_text(page, encoding="utf-8")
     return page
-
-
-def save_html(file: str | os.PathLike, scene_or_robot, **kwargs) -> str:
-    """:func:`to_html` written to ``file``; returns its name."""
-    to_html(scene_or_robot, file, **kwargs)
-    return str(file)
 
 
 def iframe(page: str, height: int = 480) -> str:

@@ -1,7 +1,7 @@
 """The live viewer: the scene in the browser, joint sliders ("teach"), and the playback of a
 motion with a time slider.
 
-:func:`show` starts a viser server (in threads of its own: the call returns at once) and
+:func:`kinedyn.view.show` starts a viser server (in threads of its own: the call returns at once) and
 prints nothing; open :attr:`Viewer.url` in a browser. Moving a joint slider moves the arm;
 the time slider (and its play checkbox) steps through the motion's samples and moves the
 joint sliders with it. Everything the browser shows comes from the same scene tree as the
@@ -18,11 +18,11 @@ import numpy as np
 
 from kinedyn.errors import ArgumentError, ShapeError
 
-__all__ = ["Viewer", "show", "teach", "play"]
+__all__ = ["Viewer", "start"]
 
 
 class Viewer:
-    """A running viewer (see :func:`show`).
+    """A running viewer (see :func:`kinedyn.view.show`).
 
     Attributes:
         scene: the :class:`~kinedyn.view.Scene` shown.
@@ -139,34 +139,13 @@ class Viewer:
         threading.Thread(target=loop, daemon=True, name="kinedyn-view-play").start()
 
 
-def show(scene_or_robot, q=None, *, host: str = "127.0.0.1", port: int = 8080, teach: bool = True,
-         camera: dict | None = None, speed: float = 1.0, **scene_kwargs) -> Viewer:
-    """Start the viewer in the browser: the scene, joint sliders, and a motion's time slider.
-
-    Args:
-        scene_or_robot: a :class:`~kinedyn.view.Scene`, or a robot (or a built-in model's
-            name) with the keyword arguments of :func:`kinedyn.view.scene`.
-        q: ``(n,)`` [rad or m] the configuration to show first (default the scene's).
-        host, port: where the server listens (the next free port if that one is taken).
-        teach: one slider per joint (within its limits, else one turn or the arm's reach).
-        camera: the initial view (see :func:`kinedyn.view.to_html`).
-        speed: playback speed of a motion (1 = real time).
-
-    Returns:
-        The :class:`Viewer` (``viewer.url``; ``viewer.close()`` stops it).
-    """
+def start(sc, q=None, *, host: str = "127.0.0.1", port: int = 8080, teach: bool = True,
+          camera: dict | None = None, speed: float = 1.0) -> Viewer:
+    """The :class:`Viewer` of the :class:`~kinedyn.view.Scene` ``sc`` (see
+    :func:`kinedyn.view.show`, which also takes a robot)."""
     from kinedyn.view._deps import viser
     from kinedyn.view._draw import populate
-    from kinedyn.view.scene import Scene, scene
 
-    if isinstance(scene_or_robot, Scene):
-        if scene_kwargs:
-            raise ArgumentError("scene_kwargs", sorted(scene_kwargs), "a Scene is already "
-                                "built; pass these to kinedyn.view.scene instead")
-        sc = scene_or_robot
-    else:
-        sc = scene(scene_or_robot, q, **scene_kwargs)
-        q = None
     if not (np.isfinite(speed) and speed > 0):
         raise ArgumentError("speed", speed, f"expected a positive playback speed, given {speed!r}")
     vs = viser()
@@ -183,14 +162,3 @@ def show(scene_or_robot, q=None, *, host: str = "127.0.0.1", port: int = 8080, t
     if q is not None:
         viewer.set_q(q)
     return viewer
-
-
-def teach(robot, q=None, **kwargs) -> Viewer:
-    """:func:`show` with joint sliders (the Robotics Toolbox's ``teach``)."""
-    return show(robot, q=q, teach=True, **kwargs)
-
-
-def play(robot, motion, **kwargs) -> Viewer:
-    """:func:`show` of a motion (a SimulationResult, a trajectory, or ``(t, q)``) with its
-    time slider and a play checkbox; ``path=True`` draws the tool path too."""
-    return show(robot, motion=motion, **kwargs)

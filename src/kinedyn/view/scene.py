@@ -116,15 +116,15 @@ class Scene:
     def to_html(self, file=None, **kwargs) -> str:
         """One self-contained HTML page of the scene, written to ``file`` if given (see
         :func:`kinedyn.view.to_html`)."""
-        from kinedyn.view.export import to_html
+        from kinedyn.view.export import record
 
-        return to_html(self, file, **kwargs)
+        return record(self, file, **kwargs)
 
-    def show(self, **kwargs):
+    def show(self, q=None, **kwargs):
         """The live viewer in the browser (see :func:`kinedyn.view.show`)."""
-        from kinedyn.view.live import show
+        from kinedyn.view.live import start
 
-        return show(self, **kwargs)
+        return start(self, q, **kwargs)
 
     def _repr_html_(self) -> str:
         from kinedyn.view.export import iframe
