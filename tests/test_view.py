@@ -440,3 +440,30 @@ def test_tour_without_the_extra_says_how_to_get_it(tmp_path, monkeypatch):
     monkeypatch.setattr(importlib, "import_module", no_viser)
     text = tour.picture(str(tmp_path))
     assert "install kinedyn[view]" in text and not (tmp_path / tour.PICTURE).exists()
+
+
+def test_cli_view_serves_until_ctrl_c():
+    """Without --html, `kinedyn view` serves the viewer (its page answers on 127.0.0.1) until
+    Ctrl-C, then exits 130 with no traceback."""
+    import signal
+    import subprocess
+    import sys
+    import urllib.request
+
+    port = export._free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "kinedyn", "view", "planar2r", "--port",
+                             str(port)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT,
+                                                                         signal.SIG_DFL))
+    try:
+        first = proc.stdout.readline() + proc.stdout.readline()
+        assert f"viewer at http://localhost:{port}" in first, first
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=30) as r:
+            assert r.status == 200
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 130
+        assert "Traceback" not in proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

@@ -25,7 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
-from kinedyn.errors import ArgumentError, ModelError
+from kinedyn.errors import ArgumentError
 
 __all__ = ["Geometry", "Visual", "urdf_visuals", "resolve", "load_mesh"]
 
@@ -222,8 +222,6 @@ def _erd_share() -> list[Path]:
     """example-robot-data's ``share`` folders (it installs under ``cmeel.prefix``)."""
     out = []
     try:  # the package's own answer first, where it has one
-        import example_robot_data  # noqa: F401
-
         from example_robot_data.robots_loader import getModelPath  # type: ignore
         out.append(Path(getModelPath("ur_description/urdf/ur5_robot.urdf")).parents[2])
     except Exception:  # not installed, or a version without the loader: look for the files

@@ -29,20 +29,22 @@ from kinedyn.view.meshes import Geometry, Visual, urdf_visuals
 
 __all__ = ["Scene", "Motion", "scene", "BUILTIN_URDF"]
 
+
+def _ur5_base() -> np.ndarray:
+    from kinedyn.models.ur5 import UR5_X_URDF_BASE  # the DH base in the URDF's base_link
+
+    return np.linalg.inv(UR5_X_URDF_BASE)
+
+
 #: Built-in models drawn with example-robot-data's meshes: name -> (URDF path in that
-#: package, pose of the URDF's base link in the model's base frame, by a function so that
-#: importing this module imports no model).
+#: package, function giving the pose of the URDF's base link in the model's base frame).
 BUILTIN_URDF: dict[str, tuple[str, Any]] = {
-    "ur5": ("ur_description/urdf/ur5_robot.urdf",
-            lambda: np.linalg.inv(__import__("kinedyn.models.ur5",
-                                             fromlist=["x"]).UR5_X_URDF_BASE)),
+    "ur5": ("ur_description/urdf/ur5_robot.urdf", _ur5_base),
     "panda": ("panda_description/urdf/panda.urdf", lambda: np.eye(4)),
 }
 
 _JOINT_COLOR = (0.93, 0.55, 0.13)
 _LINK_COLOR = (0.55, 0.62, 0.72)
-_COM_COLOR = (0.85, 0.1, 0.1)
-_PATH_COLOR = (0.1, 0.45, 0.85)
 
 
 @dataclass(frozen=True, eq=False)
