@@ -110,6 +110,16 @@ class Chain:
     def n(self) -> int:
         return len(self.S)
 
+    @property
+    def five(self) -> np.ndarray:
+        """``(n, 5, 6, 6)``: each joint's rotation about its line at the angles ``2 pi j / 5``
+        (the samples that give a degree-2 polynomial of the angle exactly)."""
+        if "_five" not in self.__dict__:
+            self.__dict__["_five"] = np.array([[_motion(R, p - R @ p) for R in
+                                                _rotation(a, _FIVE)]
+                                               for a, p in zip(self.axis, self.point)])
+        return self.__dict__["_five"]
+
     def joint(self, k: int, theta: np.ndarray) -> np.ndarray:
         """``X_k(theta)`` ``(..., 6, 6)``: motion from link ``k - 1``'s frame to link ``k``'s."""
         R = _rotation(self.axis[k], theta)
@@ -201,14 +211,20 @@ def _rotated(ch: Chain, k: int, Q: np.ndarray, c: np.ndarray):
     """``Y(c + phi) = X_R(c + phi)^T Q X_R(c + phi)`` (``X_R`` joint ``k``'s rotation about its
     line) as ``Y(c) + A1 (cos phi - 1) + B1 sin phi + A2 (cos 2 phi - 1) + B2 sin 2 phi``:
     ``(Y(c), [A1, B1, A2, B2])``. Degree 2 in the angle, so five samples give it exactly."""
-    XR = np.array([_motion(R, ch.point[k] - R @ ch.point[k])
-                   for R in _rotation(ch.axis[k], _FIVE)])                     # (5, 6, 6)
-    Ys = np.einsum("jba,ibc,jcd->ijad", XR, Q, XR)                             # (B, 5, 6, 6)
-    e1 = np.exp(-1j * _FIVE)
-    Y0 = _sym(Ys.mean(1))
-    W1 = np.einsum("j,ijad->iad", e1, Ys) * (2 / 5) * np.exp(1j * c)[:, None, None]
-    W2 = np.einsum("j,ijad->iad", e1 ** 2, Ys) * (2 / 5) * np.exp(2j * c)[:, None, None]
-    terms = [_sym(W1.real), _sym(-W1.imag), _sym(W2.real), _sym(-W2.imag)]
+    XR = ch.five[k]                                                            # (5, 6, 6)
+    B = len(Q)
+    Ys = (np.swapaxes(XR, -1, -2)[None] @ Q[:, None] @ XR[None]).reshape(B, 5, 36)
+    # the discrete Fourier transform of the five samples, in real arithmetic: Y0, and
+    # Z_m = (2/5) sum_j Y_j e^{-i m theta_j} = C_m + i D_m for m = 1, 2
+    F = np.stack([np.full(5, 0.2), 0.4 * np.cos(_FIVE), -0.4 * np.sin(_FIVE),
+                  0.4 * np.cos(2 * _FIVE), -0.4 * np.sin(2 * _FIVE)])          # (5, 5)
+    Y0, C1, D1, C2, D2 = np.moveaxis((F[None] @ Ys).reshape(B, 5, 6, 6), 1, 0)
+    Y0 = _sym(Y0)
+    # W_m = Z_m e^{i m c}: A_m = Re W_m, B_m = -Im W_m
+    co, si = np.cos(c)[:, None, None], np.sin(c)[:, None, None]
+    co2, si2 = np.cos(2 * c)[:, None, None], np.sin(2 * c)[:, None, None]
+    terms = [_sym(C1 * co - D1 * si), _sym(-(C1 * si + D1 * co)),
+             _sym(C2 * co2 - D2 * si2), _sym(-(C2 * si2 + D2 * co2))]
     return Y0 + terms[0] + terms[2], terms
 
 
@@ -282,19 +298,22 @@ class AlphaBound:
 _LADDER = (-1.0, 0.0, 0.5, 0.7, 0.85, 0.95)  # the shifts tried, as fractions of alpha_est
 
 
-def _box_values(ch, centers, radii, top):
+def _box_values(ch, centers, radii, top, start=None):
     """The largest shift ``f top`` of ``_LADDER`` that passes on each box (``-inf`` where
-    none does), and the joint to split: the one whose range cost most in the pivots below
-    the level that failed at the next rung."""
+    none does; the rungs at or below ``start`` ``(B,)``, a parent's value, are not tried
+    again: the box lies in the parent), and the joint to split: the one whose range cost
+    most in the pivots below the level that failed at the next rung."""
     B, n = centers.shape
-    good = np.full(B, -np.inf)
+    good = np.full(B, -np.inf) if start is None else np.asarray(start, dtype=float).copy()
     live = np.ones(B, bool)
     fail_at = np.zeros(B, int)
     cost = np.zeros((B, n))
     for f in _LADDER:
-        idx = np.flatnonzero(live)
-        if not len(idx):
+        if not live.any():
             break
+        idx = np.flatnonzero(live & (good < f * top))
+        if not len(idx):
+            continue
         ok, failed, cst = _passes(ch, centers[idx], radii[idx], np.full(len(idx), f * top))
         good[idx[ok]] = f * top
         down = idx[~ok]
@@ -349,8 +368,7 @@ def alpha_bound(ch: Chain, box: tuple[np.ndarray, np.ndarray], alpha_est: float,
         a[rows, j] -= half
         b[rows, j] += half
         newc, newr = np.concatenate([a, b]), np.concatenate([r, r])
-        v, sp = _box_values(ch, newc, newr, top)
-        v = np.maximum(v, np.concatenate([vals[idx], vals[idx]]))  # (a child lies in its parent)
+        v, sp = _box_values(ch, newc, newr, top, np.concatenate([vals[idx], vals[idx]]))
         total += len(newc)
         centers = np.concatenate([centers[rest], newc])
         radii = np.concatenate([radii[rest], newr])
