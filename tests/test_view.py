@@ -292,6 +292,9 @@ def test_bad_arguments_say_which():
         kd.view.show("planar2r", speed=-1.0)
     with pytest.raises(kd.ArgumentError, match="urdf: robot 'puma560' keeps no URDF file"):
         urdf_visuals(kd.models.load("puma560"))
+    with pytest.raises(kd.ArgumentError, match="urdf: link 'link1' of robot 'puma560' is not "
+                       r"in .*ur5_robot.urdf \(6 of its 6 links"):
+        kd.view.scene("puma560", urdf=erd_urdf(UR5_URDF))
     with pytest.raises(kd.ArgumentError, match="meshes: expected 'visual' or 'collision'"):
         urdf_visuals(kd.Robot.from_urdf(erd_urdf(UR5_URDF)), kind="both")
 

@@ -140,6 +140,12 @@ def urdf_visuals(robot, urdf=None, *, package_paths: Sequence[str] = (), kind: s
     root, where = _read(source)
     folder = Path(where).parent if Path(where).is_file() else Path.cwd()
     parent, materials = _parse_tree(root)
+    in_file = {e.get("name") for e in root.findall("link")}
+    missing = [lk.name for lk in robot.links if lk.name not in in_file]
+    if missing:  # the shapes would all land on the base: a URDF of another robot
+        raise ArgumentError("urdf", where, f"link {missing[0]!r} of robot {robot.name!r} is "
+                            f"not in {where} ({len(missing)} of its {robot.n} links are "
+                            "not): not this robot's URDF")
     index = {robot.base_name: 0}
     index.update({lk.name: i + 1 for i, lk in enumerate(robot.links)})
     X_KU = np.eye(4) if X_KU is None else np.asarray(X_KU, float)
