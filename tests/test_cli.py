@@ -331,6 +331,16 @@ def test_python_dash_m_kinedyn():
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.parametrize("module", ["kinedyn", "kinedyn.cli"])
+def test_a_user_error_is_not_an_internal_error_under_python_dash_m(module):
+    # A subcommand's CliError (from a commands module, which imports kinedyn.cli) under
+    # `python -m kinedyn.cli`, where the running file is a second copy of kinedyn.cli.
+    proc = subprocess.run([sys.executable, "-m", module, "plot", "planar2r", "--out", "x.bmp"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 1 and "internal error" not in proc.stderr, proc.stderr
+    assert proc.stderr.startswith("kinedyn: error:") and ".bmp" in proc.stderr
+
+
 def test_library_warnings_are_one_line(capsys, monkeypatch):
     import warnings
 

@@ -58,7 +58,7 @@ def test_an_edited_helper_reaches_the_next_process(tmp_path):
     g1, gb1, cache1 = _probe(root)
     assert g1 == gb1
     assert cache1 == root / "kinedyn" / "__pycache__" / "numba"
-    assert any(cache1.rglob("_kernels.gravity-*.nbi"))   # the cache was written and used
+    assert any(cache1.rglob("_kernels.gravity_ws-*.nbi"))   # the cache was written and used
 
     algebra = root / "kinedyn" / "kernels" / "algebra.py"
     src = algebra.read_text()
@@ -70,6 +70,34 @@ def test_an_edited_helper_reaches_the_next_process(tmp_path):
     assert cache2 == cache1 and g2 == gb2
     # With no moment arm from the cross product, gravity loads no joint: g = 0.
     assert g1 != 0.0 and g2 == 0.0
+
+
+_RACE = textwrap.dedent("""
+    import sys, pathlib
+    import kinedyn as kd
+    import kinedyn.dynamics.gravity  # the kernels imported, not yet compiled
+    algebra = pathlib.Path(sys.argv[1])
+    algebra.write_text(algebra.read_text().replace(sys.argv[2], "return 0.0, 0.0, 0.0"))
+    # compiled now from the code this process imported: the old cross product
+    print(repr(float(kd.gravity_vector(kd.models.load("planar2r"), [0.3, -0.7])[1])))
+""")
+
+
+@pytest.mark.slow
+def test_a_process_whose_sources_changed_under_it_caches_nothing(tmp_path):
+    """An upgrade under a running process: it imported the old helper, the files change,
+    then it compiles. Its machine code must not be saved under the new files' stamp, or the
+    next process would load the old helper (a silent wrong answer)."""
+    root = _copy_package(tmp_path)
+    algebra = root / "kinedyn" / "kernels" / "algebra.py"
+    old = "return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0"
+    env = dict(os.environ, PYTHONPATH=str(root), KINEDYN_CACHE=str(root / "cache"))
+    env.pop("NUMBA_CACHE_DIR", None)
+    out = subprocess.run([sys.executable, "-c", _RACE, str(algebra), old], env=env, cwd=root,
+                         check=True, capture_output=True, text=True, timeout=600).stdout
+    assert float(out.split()[0]) != 0.0  # the process ran what it had imported
+    g, gb, _ = _probe(root)
+    assert g == gb == 0.0  # the next one runs what the files say
 
 
 def _stamp(root: Path, rel: str) -> str:
@@ -106,7 +134,7 @@ def test_a_twin_is_stamped_with_the_kernel_it_binds():
     from kinedyn.dynamics import _kernels
     from kinedyn.kernels import batch
 
-    tw = batch.twin(_kernels.gravity, 1)
+    tw = batch.twin(_kernels.gravity_ws, 1)
     files = _diskcache._bound_kernel_files(tw.py_func)
     assert Path(_kernels.__file__).resolve() in {Path(f).resolve() for f in files}
 
@@ -218,7 +246,7 @@ def test_two_cold_processes_never_compile_the_same_function(tmp_path):
     outs = [p.communicate(timeout=600)[0].split() for p in procs]
     assert all(p.returncode == 0 for p in procs)
     both = outs[0] + outs[1]
-    assert "gravity" in both
+    assert "gravity_ws" in both
     # Each function compiled by one process alone; the other loaded it from the disk.
     assert len(both) == len(set(both)), sorted(both)
 

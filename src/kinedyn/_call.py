@@ -2,16 +2,18 @@
 
 A public function is declared by its signature and docstring, decorated with
 :func:`numeric`, which names the kernel (the layer's ``kernel(J, G, x_1, ..., x_m, flags,
-out) -> status``), the per-configuration output shape and the keyword flags. The decorator
-generates the wrapper from one template:
+out, ws) -> status``), the per-configuration output shape and the keyword flags. The
+decorator generates the wrapper from one template:
 
 - the **fast path**: one contiguous float64 configuration per argument and no ``out``; the
   compiled entry point for exactly those types is called directly (numba's dispatcher
-  would resolve the types again on every call, ~0.15 us for four arrays);
+  would resolve the types again on every call, ~0.15 us for four arrays), in the packed
+  model's own workspace (:class:`kinedyn.compiled.Packed`);
 - otherwise the **general path** (:func:`general`): any array-like, checked once
   (ShapeError naming the argument), broadcast over leading batch dimensions, written into
   ``out=`` when given; batches run on the kernel's batched twin
-  (:func:`kinedyn.kernels.batch.twin`), shared among threads (:func:`run_batched`).
+  (:func:`kinedyn.kernels.batch.twin`), shared among threads (:func:`run_batched`), one
+  workspace per thread.
 
 Both paths run the same compiled kernel on the same numbers, so their results are equal
 bit for bit. A kernel that fails (NaN or inf in an input, a singular mass matrix) is run
@@ -31,11 +33,12 @@ import numba
 import numpy as np
 
 from kinedyn._validate import joint_array, not_finite
-from kinedyn.compiled import G_TOOL_P, G_TOOL_R, CompiledRobot, compiled
+from kinedyn.compiled import G_TOOL_P, G_TOOL_R, Packed, compiled, workspace
 from kinedyn.errors import ArgumentError, ShapeError
-from kinedyn.kernels import NONFINITE
+from kinedyn.kernels import NONFINITE, OVERFLOW
 from kinedyn.kernels._jit import InternalDispatcher
 from kinedyn.kernels.batch import scalar_twin, twin
+from kinedyn.model._memo import memo
 # the one name lookup (a Robot, or a built-in model's name), re-exported for the floors
 from kinedyn.models import as_robot
 
@@ -59,10 +62,10 @@ def frame_packed(robot, c, link):
     link, with no tool. It keeps ``n``, so kernels read the full ``q`` and fill the columns
     of joints beyond the link with zeros."""
     robot = as_robot(robot)
-    key = ("frame", link)
-    hit = robot._cache.get(key)
-    if hit is not None:
-        return hit
+    return memo(robot, ("frame", link), lambda: _frame_packed(robot, c, link))
+
+
+def _frame_packed(robot, c, link):
     names = [lk.name for lk in robot.links]
     if isinstance(link, str):
         if link == getattr(robot, "tip_name", None) and link not in names:
@@ -85,9 +88,7 @@ def frame_packed(robot, c, link):
     G[G_TOOL_R:G_TOOL_R + 9] = np.eye(3).ravel()
     G[G_TOOL_P:G_TOOL_P + 3] = 0.0
     G.setflags(write=False)
-    J = c.J[:k + 1]
-    hit = robot._cache[key] = CompiledRobot(c.n, J, G)
-    return hit
+    return Packed(c.n, c.J[:k + 1], G, c.parent[:k + 1])
 
 
 # --- compiled entry points ---------------------------------------------------------------
@@ -169,12 +170,16 @@ def parallel_rows(fn, args: tuple, N: int, min_rows: int = MIN_PER_THREAD) -> li
     return [fn(*args, 0, bounds[1])] + [f.result() for f in futures]
 
 
-def run_batched(kernel, arity: int, J, G, xs, flags: int, out) -> int:
+def run_batched(kernel, arity: int, J, G, xs, flags: int, out, n: int) -> int:
     """Run ``kernel``'s batched twin over the rows of ``xs`` (``(N, n)`` arrays) into
-    ``out`` (``(N, ...)``) with :func:`parallel_rows`. Returns the first failing row, or
-    -1."""
-    bad = [b for b in parallel_rows(twin(kernel, arity), (J, G, *xs, flags, out), len(out))
-           if b >= 0]
+    ``out`` (``(N, ...)``) with :func:`parallel_rows`, each slice in a workspace of its own
+    for ``n`` joints. Returns the first failing row, or -1."""
+    fn = twin(kernel, arity)
+
+    def rows(*args):  # the slice's own workspace, made in the thread that uses it
+        return fn(*args[:-2], workspace(n), args[-2], args[-1])
+
+    bad = [b for b in parallel_rows(rows, (J, G, *xs, flags, out), len(out)) if b >= 0]
     return min(bad) if bad else -1
 
 
@@ -201,10 +206,25 @@ def _culprit(xs, names) -> ShapeError:
 
 def _fail(spec: Spec, robot, status: int, xs, row) -> Exception:
     # NaN anywhere in a batch is named before an earlier row's own failure.
-    if (status == NONFINITE or spec.failure is None
-            or not all(np.isfinite(x).all() for x in xs)):
+    if not all(np.isfinite(x).all() for x in xs):
+        return _culprit(xs, spec.arrays)
+    if status == OVERFLOW:
+        return _overflow(spec, xs)
+    if status == NONFINITE or spec.failure is None:
         return _culprit(xs, spec.arrays)
     return spec.failure(as_robot(robot), status, row)
+
+
+def _overflow(spec: Spec, xs) -> ShapeError:
+    """The error for finite inputs whose result is not finite in float64, naming the input
+    of largest magnitude (a ShapeError, as for non-finite inputs: values no answer can be
+    computed from)."""
+    sizes = [float(np.max(np.abs(x))) if x.size else 0.0 for x in xs]
+    k = int(np.argmax(sizes))
+    return ShapeError(spec.arrays[k], "values whose result is finite", None,
+                      f"{spec.name}: the result overflows float64 (it is not finite) for "
+                      f"finite inputs; the largest is {spec.arrays[k]}, with magnitudes up "
+                      f"to {sizes[k]:.3g}: no answer can be given in double precision")
 
 
 def broadcast(xs: list, names):
@@ -246,14 +266,15 @@ def general(spec: Spec, robot, c, xs, flags: int, out):
     res = _out(out, batch + (() if spec.scalar else one))
     if batch == ():
         target = res.reshape(one) if spec.scalar else res
-        status = spec.kernel(c.J, c.G, *(f[0] for f in flat), flags, target)
+        status = spec.kernel(c.J, c.G, *(f[0] for f in flat), flags, target, c.work)
         if status:
             raise _fail(spec, robot, status, xs, flat[0][0])
         return float(res) if spec.scalar and out is None else res
     N = flat[0].shape[0]
-    bad = run_batched(spec.kernel, len(names), c.J, c.G, flat, flags, res.reshape((N,) + one))
+    bad = run_batched(spec.kernel, len(names), c.J, c.G, flat, flags, res.reshape((N,) + one),
+                      n)
     if bad >= 0:
-        status = spec.kernel(c.J, c.G, *(f[bad] for f in flat), flags, np.empty(one))
+        status = spec.kernel(c.J, c.G, *(f[bad] for f in flat), flags, np.empty(one), c.work)
         raise _fail(spec, robot, status, xs, flat[0][bad])
     return res
 
@@ -271,7 +292,7 @@ def _choice(choices: dict, name: str, value) -> int:
 _TEMPLATE = '''
 def {name}(robot, {args}{choices}{kwargs}, out=None):
     try:
-        c = robot._cache["compiled"]
+        c = robot._memo["packed"]
     except (AttributeError, KeyError, TypeError):
         c = packed(robot)
 {frame}    n = c.n
@@ -282,12 +303,12 @@ def {name}(robot, {args}{choices}{kwargs}, out=None):
 # The fast path: into a new array; or, for one number, the scalar twin's float (NaN: the
 # kernel failed, and the general path words it).
 _ARRAY = '''        res = empty({shape})
-        k = FAST.get(KERNEL) or fast(KERNEL, c.J, c.G, {args}, flags, res)
-        if k(c.J, c.G, {args}, flags, res) == 0:
+        k = FAST.get(KERNEL) or fast(KERNEL, c.J, c.G, {args}, flags, res, c.work)
+        if k(c.J, c.G, {args}, flags, res, c.work) == 0:
             return res
 '''
-_SCALAR = '''        k = FAST.get(SCALAR) or fast(SCALAR, c.J, c.G, {args}, flags)
-        v = k(c.J, c.G, {args}, flags)
+_SCALAR = '''        k = FAST.get(SCALAR) or fast(SCALAR, c.J, c.G, {args}, flags, c.work)
+        v = k(c.J, c.G, {args}, flags, c.work)
         if v == v:
             return v
 '''

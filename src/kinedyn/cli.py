@@ -635,4 +635,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m kinedyn.cli` runs this file as `__main__`, a second copy of the module:
+    # the subcommands raise `kinedyn.cli.CliError`, which this copy's handler would not
+    # recognise (a user's mistake reported as an internal error). Run the real one.
+    from kinedyn.cli import main as _main
+
+    sys.exit(_main())

@@ -1,7 +1,13 @@
-"""The packed, read-only arrays that the compiled kernels consume.
+"""The model the compiled kernels read, and the workspace they write: Pinocchio's
+``Model`` and ``Data``.
 
-This is the one place that knows their layout. A robot is packed once, on first use, and the
-result cached on the (immutable) Robot.
+This is the one place that knows their layout. A robot is packed once, on first use, into a
+read-only :class:`Packed` (``robot.packed``); every algorithm kernel also takes a workspace,
+a float64 buffer of :func:`workspace_size` ``(n)`` elements that its caller owns (one per
+thread or per batch slice) and in which it keeps all of its scratch, so that no kernel
+allocates. Each kernel names the columns it lays out there (``NW_RNEA`` and so on, at most
+:data:`WS_COLS` per joint, plus :data:`WS_SQUARE` ``n`` for the few that need n x n
+matrices: the Cholesky factor and the derivative blocks).
 
 ``J`` has one row per joint ``i`` (float64, shape ``(n, NJ)``):
 
@@ -21,6 +27,8 @@ cols   meaning
 31     Coulomb friction
 32     pitch [m/rad] of a helical joint (0 for the other kinds)
 33     gear: the joint's motion per unit of q (1 unless the model says otherwise)
+34     parent: the index of the body this joint's link hangs from (-1: the base); a
+       chain has ``parent[i] = i - 1``
 ====== =========================================================================
 
 ``G`` (float64, shape ``(NG,)``): ``0:3`` gravity in the base frame, ``3:12`` the tool
@@ -34,7 +42,8 @@ import numpy as np
 
 from kinedyn.errors import ModelError
 
-__all__ = ["CompiledRobot", "compiled", "REVOLUTE", "PRISMATIC", "HELICAL"]
+__all__ = ["Packed", "compiled", "workspace", "workspace_size", "REVOLUTE", "PRISMATIC",
+           "HELICAL"]
 
 # Column offsets; numba reads module-level ints as compile-time constants.
 C_R = 0
@@ -48,7 +57,8 @@ C_DAMPING = 30
 C_FRICTION = 31
 C_PITCH = 32
 C_GEAR = 33
-NJ = 34
+C_PARENT = 34
+NJ = 35
 
 G_GRAVITY = 0
 G_TOOL_R = 3
@@ -59,26 +69,78 @@ REVOLUTE = 0.0
 PRISMATIC = 1.0
 HELICAL = 2.0
 
+# The workspace: per joint WS_COLS columns plus WS_SQUARE n (kinedyn.kernels' modules check
+# at import that their layouts fit, and tests/test_workspace.py that they do not overlap
+# what they read).
+WS_COLS = 80
+WS_SQUARE = 4
 
-@dataclass(frozen=True)
-class CompiledRobot:
-    """The packed arrays of one robot (read-only). ``n`` joints."""
+
+def workspace_size(n: int) -> int:
+    """Elements of a workspace for a robot of ``n`` joints (float64)."""
+    return n * (WS_COLS + WS_SQUARE * n + 1)
+
+
+def workspace(n: int, rows: int = 0) -> np.ndarray:
+    """A new workspace for ``n`` joints, ``(workspace_size(n),)``, or ``rows`` of them
+    ``(rows, workspace_size(n))`` (one per thread of a batch). Its contents are scratch:
+    every kernel writes what it reads."""
+    return np.empty((rows, workspace_size(n)) if rows else workspace_size(n))
+
+
+def fits(nw: int, square: int = 0) -> int:
+    """``nw``, after checking that a kernel's layout of ``nw`` columns per joint plus
+    ``square`` n fits the workspace (at import: a layout that outgrew it fails at once, not
+    in a batch)."""
+    if nw > WS_COLS or square > WS_SQUARE:
+        raise AssertionError(f"a kernel's workspace layout ({nw} columns + {square} n) "
+                             f"exceeds WS_COLS={WS_COLS}, WS_SQUARE={WS_SQUARE}")
+    return nw
+
+
+@dataclass(frozen=True, eq=False)
+class Packed:
+    """One robot as the kernels read it (read-only), and a workspace for calls from Python.
+
+    Attributes:
+        n: joints.
+        J: ``(n, NJ)`` float64, one row per joint (the columns above).
+        G: ``(NG,)`` float64, gravity and the tool.
+        parent: ``(n,)`` int64, the parent body of each joint's link (-1: the base); the
+            same as ``J[:, C_PARENT]``.
+        work: a workspace (:func:`workspace`) for single calls from Python. Those hold
+            the GIL for the whole kernel (the kernels are not ``nogil``), so one per model
+            is never used by two calls at once; batches use one per thread
+            (:func:`kinedyn._call.run_batched`).
+    """
 
     n: int
     J: np.ndarray
     G: np.ndarray
+    parent: np.ndarray = None
+    work: np.ndarray = None
+
+    def __post_init__(self) -> None:
+        if self.parent is None:
+            parent = (self.J[:, C_PARENT].astype(np.int64) if self.J.shape[1] > C_PARENT
+                      else np.arange(self.n) - 1)
+            parent.setflags(write=False)
+            object.__setattr__(self, "parent", parent)
+        if self.work is None:
+            object.__setattr__(self, "work", workspace(self.n))
+
+    def __reduce__(self):
+        # No workspace on the wire: the receiver makes its own.
+        return Packed, (self.n, self.J, self.G, self.parent)
 
 
-def compiled(robot) -> CompiledRobot:
-    """The packed arrays of ``robot``, built once and cached on it."""
-    c = robot._cache.get("compiled")
-    if c is None:
-        c = _pack(robot)
-        robot._cache["compiled"] = c
-    return c
+def compiled(robot) -> Packed:
+    """``robot.packed``: its packed model, built once (:attr:`kinedyn.Robot.packed`)."""
+    return robot.packed
 
 
-def _pack(robot) -> CompiledRobot:
+def pack(robot) -> Packed:
+    """Pack ``robot`` (a numeric Robot) for the kernels; ModelError for a symbolic one."""
     if robot.is_symbolic:
         raise ModelError(f"robot {robot.name!r} has symbolic parameters; numeric algorithms "
                          "need numbers (use kinedyn.symbolic, or substitute values first)",
@@ -103,10 +165,11 @@ def _pack(robot) -> CompiledRobot:
         J[i, C_DAMPING] = joint.damping
         J[i, C_FRICTION] = joint.friction
         J[i, C_GEAR] = joint.gear
+        J[i, C_PARENT] = i - 1  # a chain (trees: the issue "Kinematic trees")
     G = np.zeros(NG)
     G[G_GRAVITY:G_GRAVITY + 3] = robot.gravity
     G[G_TOOL_R:G_TOOL_R + 9] = robot.tool[:3, :3].ravel()
     G[G_TOOL_P:G_TOOL_P + 3] = robot.tool[:3, 3]
     J.setflags(write=False)
     G.setflags(write=False)
-    return CompiledRobot(n, J, G)
+    return Packed(n, J, G)

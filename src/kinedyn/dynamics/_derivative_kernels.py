@@ -55,10 +55,12 @@ from math import sqrt
 
 import numpy as np
 
-from kinedyn.compiled import C_ARMATURE, C_DAMPING, G_GRAVITY
+from kinedyn.compiled import C_ARMATURE, C_DAMPING, G_GRAVITY, fits
 from kinedyn.dynamics._kernels import ARMATURE, FRICTION, drive_torque
-from kinedyn.kernels import NONFINITE
+from kinedyn.kernels import NONFINITE, OVERFLOW
+from kinedyn.kernels.algebra import all_finite as finite_all
 from kinedyn.kernels._jit import kernel
+from kinedyn.kernels.batch import allocating
 from kinedyn.kernels.algebra import (ZERO6, ZERO10, add6, add10, all_finite, axpy6, cross, idot,
                                      dot6, fcross, imul, mcross, put6, row6, row10)
 from kinedyn.kernels.passes import B_I, B_S, NB, world_pass
@@ -161,7 +163,7 @@ D_P = D_IDOT + 10    # P_i = I^C_i S_i
 D_Q = D_P + 6        # Q_i
 D_R = D_Q + 6        # R_i
 D_T = D_R + 6        # T_i
-NW_RNEAD = D_T + 6
+NW_RNEAD = fits(D_T + 6, square=4)
 
 
 @kernel(internal=True)
@@ -222,17 +224,17 @@ def rnead_sweep(J, G, qd, qdd, flags, W, dq, dqd):
             dqd[i, i] += J[i, C_DAMPING]
 
 
-@kernel
-def rnea_derivatives(J, G, q, qd, qdd, flags, out):
+@kernel(refcount=False)
+def rnea_derivatives_ws(J, G, q, qd, qdd, flags, out, ws):
     """Derivatives of inverse dynamics at ``(q, qd, qdd)``: ``out[0] = dtau/dq``,
     ``out[1] = dtau/dqd`` (``out`` ``(2, n, n)``), by :func:`rnead_sweep` after the world
     pass."""
     if not (finite(q) and finite(qd) and finite(qdd)):
         return NONFINITE
-    W = np.empty((J.shape[0], NW_RNEAD))
+    W = ws[:J.shape[0] * NW_RNEAD].reshape((J.shape[0], NW_RNEAD))
     world_pass(J, q, W)
     rnead_sweep(J, G, qd, qdd, flags, W, out[0], out[1])
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
 # --- gravity Jacobian --------------------------------------------------------------------
@@ -240,11 +242,11 @@ def rnea_derivatives(J, G, q, qd, qdd, flags, out):
 GJ_PSI = NB          # psi_j (linear part; the angular part is zero)
 GJ_P = GJ_PSI + 3    # linear part of P_i
 GJ_R = GJ_P + 3      # R_j
-NW_GRAVITYD = GJ_R + 6
+NW_GRAVITYD = fits(GJ_R + 6)
 
 
-@kernel
-def gravity_jacobian(J, G, q, flags, out):
+@kernel(refcount=False)
+def gravity_jacobian_ws(J, G, q, flags, out, ws):
     """``dg/dq`` ``(n, n)``: :func:`rnead_sweep` at rest. With ``v = 0`` every ``Sdot``,
     ``h`` and ``Idot`` vanish and every body accelerates at ``a_0 = (-g, 0)``, so
     ``psi_j = (a_0 x w_j, 0)`` is a pure linear vector and only the masses ``m`` and first
@@ -254,7 +256,7 @@ def gravity_jacobian(J, G, q, flags, out):
     if not finite(q):
         return NONFINITE
     n = J.shape[0]
-    W = np.empty((n, NW_GRAVITYD))
+    W = ws[:n * NW_GRAVITYD].reshape((n, NW_GRAVITYD))
     world_pass(J, q, W)
     g0, g1, g2 = -G[G_GRAVITY], -G[G_GRAVITY + 1], -G[G_GRAVITY + 2]
     for i in range(n):
@@ -284,18 +286,18 @@ def gravity_jacobian(J, G, q, flags, out):
         S = row6(W, i, B_S)
         for j in range(i + 1, n):
             out[i, j] = dot6(S, row6(W, j, GJ_R))
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
 # --- dM/dq_k and Mdot ------------------------------------------------------------------------
 
 MD_F = NB            # F_k = I^C_k S_k
 MD_A = MD_F + 6      # A_k = S_k x* I^C_k - I^C_k S_k x (10 parameters)
-NW_MASSD = MD_A + 10
+NW_MASSD = fits(MD_A + 10)
 
 
-@kernel
-def mass_derivatives(J, G, q, flags, out):
+@kernel(refcount=False)
+def mass_derivatives_ws(J, G, q, flags, out, ws):
     """``out[k] = dM/dq_k`` ``(n, n, n)``. With ``M_ij = S_i . I^C_j S_j`` for ``i <= j``,
     turning ``q_k`` moves the bodies ``>= k`` rigidly:
 
@@ -308,7 +310,7 @@ def mass_derivatives(J, G, q, flags, out):
     if not finite(q):
         return NONFINITE
     n = J.shape[0]
-    W = np.empty((n, NW_MASSD))
+    W = ws[:n * NW_MASSD].reshape((n, NW_MASSD))
     world_pass(J, q, W)
     Ic = ZERO10
     for k in range(n - 1, -1, -1):
@@ -325,25 +327,25 @@ def mass_derivatives(J, G, q, flags, out):
                 x = dot6(row6(W, i, B_S), Y) if i < k else 0.0
                 out[k, i, j] = x
                 out[k, j, i] = x
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
 MT_SDOT = NB         # Sdot_i = v_i x S_i
 MT_IDOT = MT_SDOT + 6  # Idot_i
 MT_F = MT_IDOT + 10  # F_j = I^C_j S_j
 MT_G = MT_F + 6      # Idot^C_j S_j + I^C_j Sdot_j
-NW_MDOT = MT_G + 6
+NW_MDOT = fits(MT_G + 6)
 
 
-@kernel
-def mass_dot(J, G, q, qd, flags, out):
+@kernel(refcount=False)
+def mass_dot_ws(J, G, q, qd, flags, out, ws):
     """``Mdot(q, qd)`` ``(n, n)``, O(n^2): the time derivative of ``M_ij = S_i . I^C_j S_j``
     (``i <= j``), ``Mdot_ij = Sdot_i . F_j + S_i . (Idot^C_j S_j + I^C_j Sdot_j)`` with
     ``Sdot = v x S`` and ``Idot_k = v_k x* I_k - I_k v_k x``."""
     if not (finite(q) and finite(qd)):
         return NONFINITE
     n = J.shape[0]
-    W = np.empty((n, NW_MDOT))
+    W = ws[:n * NW_MDOT].reshape((n, NW_MDOT))
     world_pass(J, q, W)
     v = ZERO6
     for i in range(n):
@@ -366,7 +368,7 @@ def mass_dot(J, G, q, qd, flags, out):
             x = dot6(row6(W, i, MT_SDOT), F) + dot6(row6(W, i, B_S), Gj)
             out[i, j] = x
             out[j, i] = x
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
 # --- M^-1 ---------------------------------------------------------------------------------
@@ -386,18 +388,18 @@ def mass_upper(J, flags, W, col, out):
 
 
 MI_P = NB            # P_j = I^C_j S_j
-NW_MINV = MI_P + 6
+NW_MINV = fits(MI_P + 6, square=2)
 
 
-@kernel
-def mass_inverse(J, G, q, flags, out):
+@kernel(refcount=False)
+def mass_inverse_ws(J, G, q, flags, out, ws):
     """``M^-1`` ``(n, n)`` (with ARMATURE, of ``M + diag(armature)``) by the Cholesky factor
     of the composite-inertia (CRBA) ``M``. Returns 0, or ``j + 1`` for a non-positive pivot
     ``j`` (``M`` singular)."""
     if not finite(q):
         return NONFINITE
     n = J.shape[0]
-    buf = np.empty(n * (NW_MINV + 2 * n))  # W and the Cholesky factor, one allocation
+    buf = ws  # W and the Cholesky factor
     W = buf[:n * NW_MINV].reshape((n, NW_MINV))
     world_pass(J, q, W)
     Ic = ZERO10
@@ -405,13 +407,14 @@ def mass_inverse(J, G, q, flags, out):
         Ic = add10(Ic, row10(W, j, B_I))
         put6(W, j, MI_P, imul(Ic, row6(W, j, B_S)))
     mass_upper(J, flags, W, MI_P, out)
-    return chol_inverse(out, buf[n * NW_MINV:].reshape((n, 2 * n)))
+    status = chol_inverse(out, buf[n * NW_MINV:n * (NW_MINV + 2 * n)].reshape((n, 2 * n)))
+    return OVERFLOW if status == 0 and not finite_all(out) else status
 
 
 # --- derivatives of forward dynamics ------------------------------------------------------
 
-@kernel
-def forward_derivatives(J, G, q, qd, tau, flags, out):
+@kernel(refcount=False)
+def forward_derivatives_ws(J, G, q, qd, tau, flags, out, ws):
     """``out[0] = dqdd/dq``, ``out[1] = dqdd/dqd``, ``out[2] = M^-1`` (``out``
     ``(3, n, n)``) at ``(q, qd, tau)``.
 
@@ -428,16 +431,16 @@ def forward_derivatives(J, G, q, qd, tau, flags, out):
     if not (finite(q) and finite(qd) and finite(tau)):
         return NONFINITE
     n = J.shape[0]
-    # All scratch in one allocation (each costs ~50 ns): W, the Cholesky factor L, dID/dx
-    # (T) and qdd, each a contiguous piece.
+    # The workspace's pieces: W, the Cholesky factor L, dID/dx (T) and qdd, each
+    # contiguous.
     a0 = n * NW_RNEAD
     a1 = a0 + 2 * n * n
     a2 = a1 + 2 * n * n
-    buf = np.empty(a2 + n)
+    buf = ws
     W = buf[:a0].reshape((n, NW_RNEAD))
     L = buf[a0:a1].reshape((n, 2 * n))
     T = buf[a1:a2].reshape((2, n, n))
-    qdd = buf[a2:]
+    qdd = buf[a2:a2 + n]
     world_pass(J, q, W)
     # The bias forces into D_F and the composite columns P_j = I^C_j S_j into D_P (both
     # overwritten by the sweep below), the bias torques into qdd.
@@ -480,4 +483,10 @@ def forward_derivatives(J, G, q, qd, tau, flags, out):
                 t += m * Tqd[k, j]
             dq[i, j] = -s
             dqd[i, j] = -t
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
+
+
+# --- the allocating forms ``k(J, G, x_1, ..., x_m, flags, out)`` ---------------------------
+# For compiled callers that keep no workspace of their own: the simulation loop's laws and
+# dynamics, and the per-robot code generated from it (kinedyn.control._codegen).
+mass_inverse = allocating(mass_inverse_ws, 1)

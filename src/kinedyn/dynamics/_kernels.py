@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinedyn.compiled import C_ARMATURE, C_DAMPING, C_FRICTION, C_INERTIA, G_GRAVITY
-from kinedyn.kernels import NONFINITE
+from kinedyn.compiled import C_ARMATURE, C_DAMPING, C_FRICTION, C_INERTIA, G_GRAVITY, fits
+from kinedyn.kernels import NONFINITE, OVERFLOW
+from kinedyn.kernels.algebra import all_finite as finite_all
 from kinedyn.kernels._jit import kernel
+from kinedyn.kernels.batch import allocating
 from kinedyn.kernels.algebra import (IDENTITY, add6, add10, all_finite, axpy6, cross, dot6,
                                      fcross, force_out, idot, imul, motion_in, put6, put12,
                                      row6, row10, row12)
@@ -64,11 +66,11 @@ def sweep_back(J, W, col, out):
 # --- RNEA ------------------------------------------------------------------------------
 
 R_F = NL          # f_i
-NW_RNEA = NL + 6
+NW_RNEA = fits(NL + 6)
 
 
-@kernel
-def rnea(J, G, q, qd, qdd, flags, out):
+@kernel(refcount=False)
+def rnea_ws(J, G, q, qd, qdd, flags, out, ws):
     """Inverse dynamics by the recursive Newton-Euler algorithm. Gravity enters as the base
     acceleration ``-g``; ``flags`` adds the drive terms of :func:`drive_torque`.
 
@@ -77,7 +79,7 @@ def rnea(J, G, q, qd, qdd, flags, out):
     if not (finite(q) and finite(qd) and finite(qdd)):
         return NONFINITE
     n = J.shape[0]
-    W = np.empty((n, NW_RNEA))
+    W = ws[:n * NW_RNEA].reshape((n, NW_RNEA))
     link_pass(J, G, q, qd, qdd, W)
     for i in range(n):
         I = row10(J, i, C_INERTIA)
@@ -87,24 +89,24 @@ def rnea(J, G, q, qd, qdd, flags, out):
     if flags:
         for i in range(n):
             out[i] += drive_torque(J, i, qd[i], qdd[i], flags)
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
 # --- gravity ---------------------------------------------------------------------------
 
 GR_F = 12         # f_i (after the transform in L_X)
-NW_GRAVITY = 18
+NW_GRAVITY = fits(18)
 
 
-@kernel
-def gravity(J, G, q, flags, out):
+@kernel(refcount=False)
+def gravity_ws(J, G, q, flags, out, ws):
     """``g(q)``: RNEA at rest, in link coordinates. With no motion each link's acceleration
     is gravity's ``-g`` alone (no angular part), ``f_i = (m_i a_i, h_i x a_i)``, and
     ``tau_i = S_i . f_i`` after ``f_{i-1} += X f_i``."""
     if not finite(q):
         return NONFINITE
     n = J.shape[0]
-    W = np.empty((n, NW_GRAVITY))
+    W = ws[:n * NW_GRAVITY].reshape((n, NW_GRAVITY))
     a0, a1, a2 = -G[G_GRAVITY], -G[G_GRAVITY + 1], -G[G_GRAVITY + 2]
     for i in range(n):
         X = joint_local(J, i, q[i])
@@ -117,24 +119,24 @@ def gravity(J, G, q, flags, out):
         W[i, GR_F], W[i, GR_F + 1], W[i, GR_F + 2] = m * a0, m * a1, m * a2
         W[i, GR_F + 3], W[i, GR_F + 4], W[i, GR_F + 5] = c0, c1, c2
     sweep_back(J, W, GR_F, out)
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
 # --- CRBA ------------------------------------------------------------------------------
 
 M_F = NB          # F_k = I^C_k S_k
-NW_CRBA = NB + 6
+NW_CRBA = fits(NB + 6)
 
 
-@kernel
-def crba(J, G, q, flags, out):
+@kernel(refcount=False)
+def crba_ws(J, G, q, flags, out, ws):
     """Mass matrix: composite inertias ``I^C_k = sum_{i >= k} I_i`` (10-parameter sums in
     base coordinates), ``F_k = I^C_k S_k`` and ``M_jk = S_j . F_k`` for ``j <= k``; with the
     ARMATURE flag, ``M_kk += armature_k``."""
     if not finite(q):
         return NONFINITE
     n = J.shape[0]
-    W = np.empty((n, NW_CRBA))
+    W = ws[:n * NW_CRBA].reshape((n, NW_CRBA))
     world_pass(J, q, W)
     Ic = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for k in range(n - 1, -1, -1):
@@ -147,7 +149,7 @@ def crba(J, G, q, flags, out):
             out[k, j] = x
         if flags & ARMATURE:
             out[k, k] += J[k, C_ARMATURE]
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
 # --- Coriolis matrix (Christoffel) -----------------------------------------------------
@@ -158,11 +160,11 @@ C_IDOT = C_H + 6  # Idot_i (hdot 3, Io-dot 6)
 C_F1 = C_IDOT + 9
 C_F2 = C_F1 + 6   # I^C S
 C_F3 = C_F2 + 6
-NW_CORIOLIS = C_F3 + 6
+NW_CORIOLIS = fits(C_F3 + 6)
 
 
-@kernel
-def coriolis(J, G, q, qd, flags, out):
+@kernel(refcount=False)
+def coriolis_ws(J, G, q, qd, flags, out, ws):
     """The Christoffel-consistent ``C(q, qd)``, O(n^2), by a recursion in the spirit of
     Echeandia & Wensing (2021), written in base coordinates.
 
@@ -179,7 +181,7 @@ def coriolis(J, G, q, qd, flags, out):
     if not (finite(q) and finite(qd)):
         return NONFINITE
     n = J.shape[0]
-    W = np.empty((n, NW_CORIOLIS))
+    W = ws[:n * NW_CORIOLIS].reshape((n, NW_CORIOLIS))
     world_motion_pass(J, q, qd, W)
     for i in range(n):
         v = row6(W, i, B_V)
@@ -216,7 +218,7 @@ def coriolis(J, G, q, qd, flags, out):
             out[j, k] = dot6(row6(W, j, B_S), F1)
         for j in range(k + 1, n):
             out[j, k] = dot6(Sd, row6(W, j, C_F2)) + dot6(S, row6(W, j, C_F3))
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
 # --- ABA -------------------------------------------------------------------------------
@@ -227,11 +229,11 @@ A_PA = A_IA + 36  # bias force p^A
 A_U = A_PA + 6    # U = I^A S
 A_D = A_U + 6     # D = S.U (+ armature)
 A_UU = A_D + 1    # u = tau - S.p^A
-NW_ABA = A_UU + 1
+NW_ABA = fits(A_UU + 1)
 
 
-@kernel
-def aba(J, G, q, qd, tau, flags, out):
+@kernel(refcount=False)
+def aba_ws(J, G, q, qd, tau, flags, out, ws):
     """Forward dynamics by the articulated-body algorithm, in base coordinates.
 
     Gravity is the base acceleration ``-g``. With the ARMATURE flag the reflected rotor
@@ -244,7 +246,7 @@ def aba(J, G, q, qd, tau, flags, out):
     if not (finite(q) and finite(qd) and finite(tau)):
         return NONFINITE
     n = J.shape[0]
-    W = np.empty((n, NW_ABA))
+    W = ws[:n * NW_ABA].reshape((n, NW_ABA))
     world_motion_pass(J, q, qd, W)
     for i in range(n):
         v = row6(W, i, B_V)
@@ -302,13 +304,13 @@ def aba(J, G, q, qd, tau, flags, out):
         qddi = (W[i, A_UU] - dot6(row6(W, i, A_U), a)) / W[i, A_D]
         out[i] = qddi
         a = axpy6(qddi, row6(W, i, B_S), a)
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
 # --- energies --------------------------------------------------------------------------
 
-@kernel
-def kinetic(J, G, q, qd, flags, out):
+@kernel(refcount=False)
+def kinetic_ws(J, G, q, qd, flags, out, ws):
     """``out[0] = K = 1/2 sum_i v_i . I_i v_i``, in link coordinates (each inertia stays in
     its own link: no transform of it, and no dependence on where the base is); with
     ARMATURE plus the rotors' ``1/2 armature_i qd_i^2``."""
@@ -325,11 +327,11 @@ def kinetic(J, G, q, qd, flags, out):
         for i in range(J.shape[0]):
             Kr += J[i, C_ARMATURE] * qd[i] * qd[i]
         out[0] += 0.5 * Kr
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
-@kernel
-def potential(J, G, q, flags, out):
+@kernel(refcount=False)
+def potential_ws(J, G, q, flags, out, ws):
     """``out[0] = P = -g . sum_i m_i p_ci`` (zero with every centre of mass at the base
     origin, Pinocchio's convention: unlike the base-frame kernels, P depends on the point
     it is taken about, and the contract is the base origin)."""
@@ -345,4 +347,16 @@ def potential(J, G, q, flags, out):
         h1 += X[3] * e0 + X[4] * e1 + X[5] * e2 + m * X[10]
         h2 += X[6] * e0 + X[7] * e1 + X[8] * e2 + m * X[11]
     out[0] = -(G[G_GRAVITY] * h0 + G[G_GRAVITY + 1] * h1 + G[G_GRAVITY + 2] * h2)
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
+
+
+# --- the allocating forms ``k(J, G, x_1, ..., x_m, flags, out)`` ---------------------------
+# For compiled callers that keep no workspace of their own: the simulation loop's laws and
+# dynamics, and the per-robot code generated from it (kinedyn.control._codegen).
+rnea = allocating(rnea_ws, 3)
+gravity = allocating(gravity_ws, 1)
+crba = allocating(crba_ws, 1)
+coriolis = allocating(coriolis_ws, 2)
+aba = allocating(aba_ws, 3)
+kinetic = allocating(kinetic_ws, 2)
+potential = allocating(potential_ws, 1)

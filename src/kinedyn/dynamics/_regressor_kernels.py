@@ -22,10 +22,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinedyn.compiled import G_GRAVITY
+from kinedyn.compiled import G_GRAVITY, fits
 from kinedyn.dynamics._kernels import ARMATURE, FRICTION
-from kinedyn.kernels import NONFINITE
+from kinedyn.kernels import NONFINITE, OVERFLOW
+from kinedyn.kernels.algebra import all_finite as finite_all
 from kinedyn.kernels._jit import kernel
+from kinedyn.kernels.batch import allocating
 from kinedyn.kernels.algebra import (IDENTITY, all_finite, axpy6, compose, cross, dot6, fcross,
                                      force_out, imul, mcross, motion_in, put6, put12, row6,
                                      row12)
@@ -52,7 +54,7 @@ _E = ((1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
 Y_VR = NL         # v_r
 Y_AR = NL + 6     # a_r
 Y_S = NL + 12     # S_j, base coordinates about the reference point
-NW_REGRESSOR = Y_S + 6
+NW_REGRESSOR = fits(Y_S + 6)
 
 
 @kernel(inline=True)
@@ -129,14 +131,14 @@ def _slotine_pass(J, G, q, qd, qdd, vr, W):
             W[i, Y_AR + r] = a[r]
 
 
-@kernel
-def regressor(J, G, q, qd, qdd, vr, flags, out):
+@kernel(refcount=False)
+def regressor_ws(J, G, q, qd, qdd, vr, flags, out, ws):
     """``Y`` ``(n, 10 n [+ motor columns])`` with ``Y theta = rnea(q, qd, qdd)``; with the
     SLOTINE flag ``Y theta = M(q) qdd + C(q, qd) vr + g(q)`` (``vr`` unused without it)."""
     if not (all_finite(q) and all_finite(qd) and all_finite(qdd) and all_finite(vr)):
         return NONFINITE
     n = J.shape[0]
-    W = np.empty((n, NW_REGRESSOR))
+    W = ws[:n * NW_REGRESSOR].reshape((n, NW_REGRESSOR))
     slotine = flags & SLOTINE
     if slotine:
         _slotine_pass(J, G, q, qd, qdd, vr, W)
@@ -170,13 +172,13 @@ def regressor(J, G, q, qd, qdd, vr, flags, out):
             _body_columns(W, i, X, v, row6(W, i, L_A), out)
     if flags & (ARMATURE | FRICTION):
         _motor_columns(J, qd, qdd, flags, out)
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
 # --- energy regressors ---------------------------------------------------------------
 
-@kernel
-def kinetic_regressor(J, G, q, qd, flags, out):
+@kernel(refcount=False)
+def kinetic_regressor_ws(J, G, q, qd, flags, out, ws):
     """``y`` ``(10 n,)`` with ``y . theta`` the kinetic energy ``1/2 sum v_i . I_i v_i``."""
     if not (all_finite(q) and all_finite(qd)):
         return NONFINITE
@@ -185,11 +187,11 @@ def kinetic_regressor(J, G, q, qd, flags, out):
         v = axpy6(qd[i], screw_local(J, i), motion_in(joint_local(J, i, q[i]), v))
         for c in range(10):
             out[10 * i + c] = 0.5 * dot6(v, imul(_E[c], v))
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
-@kernel
-def potential_regressor(J, G, q, flags, out):
+@kernel(refcount=False)
+def potential_regressor_ws(J, G, q, flags, out, ws):
     """``y`` ``(10 n,)`` with ``y . theta`` the potential energy
     ``-g . sum_i (m_i p_i + R_i h_i)`` about the base origin."""
     if not all_finite(q):
@@ -205,4 +207,10 @@ def potential_regressor(J, G, q, flags, out):
         out[10 * i + 3] = -(X_B[2] * g0 + X_B[5] * g1 + X_B[8] * g2)
         for c in range(4, 10):
             out[10 * i + c] = 0.0
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
+
+
+# --- the allocating forms ``k(J, G, x_1, ..., x_m, flags, out)`` ---------------------------
+# For compiled callers that keep no workspace of their own: the simulation loop's laws and
+# dynamics, and the per-robot code generated from it (kinedyn.control._codegen).
+regressor = allocating(regressor_ws, 4)

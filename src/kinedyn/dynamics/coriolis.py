@@ -10,7 +10,7 @@ from kinedyn.dynamics import _kernels as K
 __all__ = ["coriolis_matrix"]
 
 
-@numeric(K.coriolis, "(n, n)")
+@numeric(K.coriolis_ws, "(n, n)")
 def coriolis_matrix(robot, q: ArrayLike, qd: ArrayLike, *, out=None) -> np.ndarray:
     """The Coriolis matrix built from the Christoffel symbols of ``M``:
     ``C_kj = sum_i 1/2 (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k) qd_i``.

@@ -10,7 +10,7 @@ from kinedyn.dynamics import _kernels as K
 __all__ = ["mass_matrix"]
 
 
-@numeric(K.crba, "(n, n)", flags={"armature": K.ARMATURE})
+@numeric(K.crba_ws, "(n, n)", flags={"armature": K.ARMATURE})
 def mass_matrix(robot, q: ArrayLike, *, armature: bool = False, out=None) -> np.ndarray:
     """The mass (inertia) matrix ``M(q)``, full and symmetric, by the CRBA.
 

@@ -81,7 +81,7 @@ def _singular(robot, status: int, q) -> ModelError:
                       "singular configuration?)", joint, q)
 
 
-@numeric(D.rnea_derivatives, "(2, n, n)", flags=FLAGS)
+@numeric(D.rnea_derivatives_ws, "(2, n, n)", flags=FLAGS)
 def _rnea_derivatives(robot, q, qd, qdd, *, armature=False, friction=False, out=None):
     """``(..., 2, n, n)``: ``[..., 0, :, :] = d tau/d q``, ``[..., 1, :, :] = d tau/d qd``."""
 
@@ -135,7 +135,7 @@ def rnea_derivatives(robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
     return RneaDerivatives(res[..., 0, :, :], res[..., 1, :, :])
 
 
-@numeric(D.gravity_jacobian, "(n, n)")
+@numeric(D.gravity_jacobian_ws, "(n, n)")
 def gravity_jacobian(robot, q: ArrayLike, *, out=None) -> np.ndarray:
     """``d g / d q``: the Jacobian of the gravity torques :func:`kinedyn.gravity_vector`,
     analytic, O(n^2) (:func:`rnea_derivatives` at rest, where only masses and first
@@ -160,7 +160,7 @@ def gravity_jacobian(robot, q: ArrayLike, *, out=None) -> np.ndarray:
     """
 
 
-@numeric(D.mass_derivatives, "(n, n, n)")
+@numeric(D.mass_derivatives_ws, "(n, n, n)")
 def mass_matrix_derivatives(robot, q: ArrayLike, *, out=None) -> np.ndarray:
     """``d M / d q_k`` for every joint ``k``, analytic (rigid turns of the composite
     inertias; no finite differences): ``(..., n, n, n)``, ``n^3`` entries, each one or two
@@ -189,7 +189,7 @@ def mass_matrix_derivatives(robot, q: ArrayLike, *, out=None) -> np.ndarray:
     """
 
 
-@numeric(D.mass_dot, "(n, n)")
+@numeric(D.mass_dot_ws, "(n, n)")
 def mass_matrix_dot(robot, q: ArrayLike, qd: ArrayLike, *, out=None) -> np.ndarray:
     """The exact time derivative ``Mdot(q, qd) = sum_k dM/dq_k qd_k``, O(n^2), from the
     rates of the joint screws and composite inertias. It equals ``C + C^T`` for the
@@ -215,7 +215,7 @@ def mass_matrix_dot(robot, q: ArrayLike, qd: ArrayLike, *, out=None) -> np.ndarr
     """
 
 
-@numeric(D.mass_inverse, "(n, n)", flags={"armature": ARMATURE}, failure=_singular)
+@numeric(D.mass_inverse_ws, "(n, n)", flags={"armature": ARMATURE}, failure=_singular)
 def mass_matrix_inverse(robot, q: ArrayLike, *, armature: bool = False,
                         out=None) -> np.ndarray:
     """``M(q)^-1``, by the Cholesky factor of the composite-inertia (CRBA) mass matrix, in
@@ -246,7 +246,7 @@ def mass_matrix_inverse(robot, q: ArrayLike, *, armature: bool = False,
     """
 
 
-@numeric(D.forward_derivatives, "(3, n, n)", flags=FLAGS, failure=_singular)
+@numeric(D.forward_derivatives_ws, "(3, n, n)", flags=FLAGS, failure=_singular)
 def _forward_dynamics_derivatives(robot, q, qd, tau, *, armature=False, friction=False,
                                   out=None):
     """``(..., 3, n, n)``: ``d qdd/d q``, ``d qdd/d qd``, ``M^-1`` along axis -3."""

@@ -10,7 +10,7 @@ from kinedyn.dynamics import _kernels as K
 __all__ = ["kinetic_energy", "potential_energy"]
 
 
-@numeric(K.kinetic, "(1,)", flags={"armature": K.ARMATURE}, scalar=True)
+@numeric(K.kinetic_ws, "(1,)", flags={"armature": K.ARMATURE}, scalar=True)
 def kinetic_energy(robot, q: ArrayLike, qd: ArrayLike, *, armature: bool = False, out=None):
     """``K = 1/2 qd^T M(q) qd = sum_i (1/2 m_i |v_ci|^2 + 1/2 w_i^T I_ci w_i)`` [J].
 
@@ -25,7 +25,7 @@ def kinetic_energy(robot, q: ArrayLike, qd: ArrayLike, *, armature: bool = False
     """
 
 
-@numeric(K.potential, "(1,)", scalar=True)
+@numeric(K.potential_ws, "(1,)", scalar=True)
 def potential_energy(robot, q: ArrayLike, *, out=None):
     """``P = -sum_i m_i g^T p_ci`` [J]: zero when every centre of mass is at the base origin
     (Pinocchio's convention), so that ``g(q) = dP/dq``.

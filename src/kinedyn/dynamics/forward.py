@@ -18,7 +18,7 @@ def _singular(robot, status: int, q) -> Exception:
                       "forward dynamics is undefined (a massless end of the chain?)", joint, q)
 
 
-@numeric(K.aba, "(n,)", flags={"armature": K.ARMATURE, "friction": K.FRICTION},
+@numeric(K.aba_ws, "(n,)", flags={"armature": K.ARMATURE, "friction": K.FRICTION},
          failure=_singular)
 def forward_dynamics(robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
                      armature: bool = False, friction: bool = False, out=None) -> np.ndarray:

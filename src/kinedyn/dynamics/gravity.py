@@ -10,7 +10,7 @@ from kinedyn.dynamics import _kernels as K
 __all__ = ["gravity_vector"]
 
 
-@numeric(K.gravity, "(n,)")
+@numeric(K.gravity_ws, "(n,)")
 def gravity_vector(robot, q: ArrayLike, *, out=None) -> np.ndarray:
     """The gravity torques ``g(q)``: the torques that hold the robot still at ``q``.
 

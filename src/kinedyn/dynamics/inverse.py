@@ -10,7 +10,7 @@ from kinedyn.dynamics import _kernels as K
 __all__ = ["rnea"]
 
 
-@numeric(K.rnea, "(n,)", flags={"armature": K.ARMATURE, "friction": K.FRICTION})
+@numeric(K.rnea_ws, "(n,)", flags={"armature": K.ARMATURE, "friction": K.FRICTION})
 def rnea(robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, armature: bool = False,
          friction: bool = False, out=None) -> np.ndarray:
     """Joint torques ``tau = M(q) qdd + C(q, qd) qd + g(q)`` by recursive Newton-Euler.

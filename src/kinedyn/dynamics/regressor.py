@@ -28,7 +28,7 @@ def _columns(flags: int) -> str:
 # One generated wrapper per column layout (the output shape depends on the flags).
 _PLAIN = {}
 for _f in (0, ARMATURE, FRICTION, ARMATURE | FRICTION):
-    @numeric(K.regressor, _columns(_f), flags={"slotine_li": K.SLOTINE}, fixed=_f)
+    @numeric(K.regressor_ws, _columns(_f), flags={"slotine_li": K.SLOTINE}, fixed=_f)
     def _plain(robot, q, qd, qdd, v, *, slotine_li=False, out=None):
         pass
 
@@ -72,7 +72,7 @@ def regressor(robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, v: ArrayLik
     return fn(robot, q, qd, qdd, v, slotine_li=True, out=out)
 
 
-@numeric(K.kinetic_regressor, "(10 * n,)")
+@numeric(K.kinetic_regressor_ws, "(10 * n,)")
 def kinetic_energy_regressor(robot, q: ArrayLike, qd: ArrayLike, *, out=None) -> np.ndarray:
     """``y_K(q, qd)`` ``(..., 10 n)`` with ``y_K @ theta`` the kinetic energy [J].
 
@@ -85,7 +85,7 @@ def kinetic_energy_regressor(robot, q: ArrayLike, qd: ArrayLike, *, out=None) ->
     """
 
 
-@numeric(K.potential_regressor, "(10 * n,)")
+@numeric(K.potential_regressor_ws, "(10 * n,)")
 def potential_energy_regressor(robot, q: ArrayLike, *, out=None) -> np.ndarray:
     """``y_P(q)`` ``(..., 10 n)`` with ``y_P @ theta`` the potential energy [J]
     (:func:`~kinedyn.potential_energy`'s zero: every centre of mass at the base origin)."""

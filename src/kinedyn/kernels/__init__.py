@@ -9,9 +9,12 @@ tuples), :mod:`~kinedyn.kernels.joint` (link poses, joint screws, inertias in th
 Conventions: spatial vectors are ``[linear; angular]`` 6-tuples (Pinocchio's order;
 Featherstone writes ``[angular; linear]``), poses 12-tuples (rotation row-major, then
 position), inertias their 10 parameters (:mod:`kinedyn.compiled`). Every algorithm kernel
-has the signature ``kernel(J, G, x_1, ..., x_m, flags, out) -> status`` for one
-configuration, status 0 when done, :data:`NONFINITE` when an input holds NaN or inf (checked
-in the kernel, in one compiled pass), and positive codes of its own.
+has the signature ``kernel(J, G, x_1, ..., x_m, flags, out, ws) -> status`` for one
+configuration in the caller's workspace ``ws`` (:func:`kinedyn.compiled.workspace`, where
+each kernel lays out its scratch in named columns: no kernel allocates), status 0 when
+done, :data:`NONFINITE` when an input holds NaN or inf (checked in the kernel, in one
+compiled pass), :data:`OVERFLOW` when finite inputs gave a result that is not, and
+positive codes of its own.
 
 Glossary against Featherstone's *Rigid Body Dynamics Algorithms* (2008) and spatial_v2:
 
@@ -31,5 +34,8 @@ kinedyn              Featherstone
 """
 
 NONFINITE = -1
+# The inputs were finite but the result is not (a velocity of 1e160 squared): no answer in
+# float64, which the call path reports rather than returning inf or NaN.
+OVERFLOW = -2
 
-__all__ = ["NONFINITE"]
+__all__ = ["NONFINITE", "OVERFLOW"]

@@ -11,7 +11,10 @@ file imports, transitively (read from the import statements, at module and funct
 a twin adds the modules of the kernels it binds). An edit anywhere in that closure makes the
 entry stale, and numba compiles it again and overwrites it; an edit elsewhere (the
 identification, the plots) recompiles nothing. The closure over-approximates what the
-machine code depends on, which is the safe side.
+machine code depends on, which is the safe side. And since numba compiles the code a process
+imported, not the files, a process whose sources changed on disk after it started (an
+upgrade under a running notebook) neither loads nor saves: its stamp would vouch for code
+the files no longer hold.
 
 Where the cache lives, the first that works: ``$NUMBA_CACHE_DIR`` when numba is told a
 directory (also set by :mod:`kinedyn.kernels._jit` when nothing else is writable), else
@@ -39,6 +42,31 @@ PACKAGE = Path(__file__).resolve().parent.parent
 _state: dict = {}
 _imports_of: dict = {}   # (path, mtime_ns, size) -> the kinedyn module files it imports
 _stamps: dict = {}       # files -> source_stamp, once per process (a process runs one source)
+
+
+def _stat(path) -> tuple | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_mtime_ns, st.st_size
+
+
+def _snapshot() -> dict:
+    """(mtime, size) of every source of the package as this process found them: a kernel is
+    compiled from the code the process imported, so a file changed since (an upgrade under
+    a running notebook, an edit) must not lend its hash to that code."""
+    out = {}
+    for folder, _, names in os.walk(PACKAGE):
+        for name in names:
+            if name.endswith(".py"):
+                path = Path(folder, name)
+                out[path] = _stat(path)
+    return out
+
+
+_IMPORTED = _snapshot()
+STALE = "stale"  # the stamp of code older than its sources on disk: never saved or loaded
 
 
 def _module_file(name: str) -> Path | None:
@@ -108,6 +136,11 @@ def source_stamp(*files) -> str:
             continue
         seen.add(f)
         todo.extend(_imports(f) - seen)
+    if any(f in _IMPORTED and _stat(f) != _IMPORTED[f] for f in seen):
+        # This process runs code older than the files: cache nothing for it (a later
+        # process, which imports the new files, compiles and saves them).
+        _stamps[key] = STALE
+        return STALE
     h = hashlib.sha256()
     for f in sorted(seen):
         h.update(str(f.relative_to(PACKAGE) if f.is_relative_to(PACKAGE) else f.name).encode())
@@ -230,10 +263,17 @@ class PackageCache(FunctionCache):
     _impl_class = _Impl
 
     def load_overload(self, sig, target_context):
+        if self._impl.locator.get_source_stamp() == STALE:
+            announce()
+            return None
         cres = super().load_overload(sig, target_context)
         if cres is None:
             announce()
         return cres
+
+    def save_overload(self, sig, data):
+        if self._impl.locator.get_source_stamp() != STALE:
+            super().save_overload(sig, data)
 
     @contextlib.contextmanager
     def locked(self):

@@ -26,7 +26,7 @@ from kinedyn.kernels._diskcache import PackageCache
 # Let LLVM fuse multiply-adds (FMA); no reassociation, no NaN/inf assumptions.
 FM = frozenset({"contract"})
 
-__all__ = ["kernel", "keeps_references", "InternalDispatcher", "FM", "ensure_cache"]
+__all__ = ["kernel", "InternalDispatcher", "FM", "ensure_cache"]
 
 _fallback: dict = {}  # "cache": the option that works when numba's own locations do not
 
@@ -149,15 +149,6 @@ def _fallback_cache() -> bool:
     return _fallback["cache"]
 
 
-def keeps_references(disp) -> None:
-    """Make ``disp`` (a kernel) count references wherever it is compiled. numba lets a
-    function compiled within a caller's compilation inherit the caller's ``_nrt`` when it
-    has none of its own, and a kernel that allocates its scratch cannot compile without:
-    the batched twins, which count none, call such kernels."""
-    if counts_references() and isinstance(disp, CPUDispatcher):
-        disp.targetoptions.setdefault("_nrt", True)
-
-
 def counts_references() -> bool:
     """Whether this numba takes the option ``_nrt=False`` (no reference counting), which
     :func:`kernel` passes for ``refcount=False``."""
@@ -176,10 +167,12 @@ def kernel(fn=None, *, fastmath: bool = True, nogil: bool = False, inline: bool 
     a numba without it): numba increfs and decrefs every array argument of a function with
     branches, two atomic operations each, which cost a short kernel more than its
     arithmetic. Only for a function that allocates nothing itself and whose arrays outlive
-    it (its caller holds them), as the batched twins (:mod:`kinedyn.kernels.batch`) and
-    the specialised loop of :mod:`kinedyn.control._codegen`. A function it calls that is
-    compiled within its compilation inherits the option unless it sets its own (see
-    :func:`keeps_references`).
+    it (its caller holds them): the algorithm kernels, which work in their caller's
+    workspace, their batched twins (:mod:`kinedyn.kernels.batch`) and the specialised loop
+    of :mod:`kinedyn.control._codegen`. A function it calls that is compiled within its
+    compilation inherits the option unless it sets its own; a function that allocates must
+    therefore never be called from one (numba would compile it without the counts its
+    arrays need).
 
     ``internal=True``: the function is called only from compiled code, and numba builds
     no entry from Python for it (see :class:`InternalDispatcher`).

@@ -1,17 +1,22 @@
-"""One template for the batched twin of every single-configuration kernel (and one for
-the scalar twin of a kernel writing one number).
+"""One template for the batched twin of every single-configuration kernel, one for the
+scalar twin of a kernel writing one number, and one for a kernel's allocating form.
 
-A kernel ``k(J, G, x_1, ..., x_m, flags, out) -> status`` handles one configuration
-(``x_j`` ``(n,)``, status 0 when done). Its twin ``twin(J, G, X_1, ..., X_m, flags, OUT,
-start, stop)`` runs it on rows ``start:stop`` of ``(N, n)`` arrays, without the GIL, and
-returns the first row whose status was not 0, or -1. :func:`kinedyn._call.run_batched`
-shares the rows among threads.
+A kernel ``k(J, G, x_1, ..., x_m, flags, out, ws) -> status`` handles one configuration
+(``x_j`` ``(n,)``, status 0 when done) in the caller's workspace ``ws``
+(:func:`kinedyn.compiled.workspace`). Its twin ``twin(J, G, X_1, ..., X_m, flags, OUT, ws,
+start, stop)`` runs it on rows ``start:stop`` of ``(N, n)`` arrays in one workspace,
+without the GIL, and returns the first row whose status was not 0, or -1.
+:func:`kinedyn._call.run_batched` shares the rows among threads, one workspace each.
+
+Nothing in a twin or a kernel allocates, so the twins count no references: the caller holds
+every array, and without the counts a row costs up to half less (they are atomic operations
+on cache lines that every thread shares).
 
 The twin is the template's code object bound to globals that name the kernel: numba caches
 it on disk like any function of this module (under the twin's own name), which a closure
-over the kernel would not allow. Like every kernel's, its cache is keyed by all of the
-package's sources (:mod:`kinedyn.kernels._diskcache`), so a changed kernel is never served
-by a stale twin.
+over the kernel would not allow. Its cache is keyed by the kernel's sources as well as this
+module's (:mod:`kinedyn.kernels._diskcache`), so a changed kernel is never served by a stale
+twin.
 """
 from __future__ import annotations
 
@@ -19,39 +24,40 @@ import types
 
 import numpy as np
 
-from kinedyn.kernels._jit import keeps_references
+from kinedyn.compiled import workspace_size
 from kinedyn.kernels._jit import kernel as _jit
 
-__all__ = ["twin", "scalar_twin"]
+__all__ = ["twin", "scalar_twin", "allocating"]
 
 _TWINS: dict = {}
 _SCALARS: dict = {}
+_ALLOCATING: dict = {}
 
 
-def _t1(J, G, a, flags, out, start, stop):
+def _t1(J, G, a, flags, out, ws, start, stop):
     for k in range(start, stop):
-        if KERNEL(J, G, a[k], flags, out[k]) != 0:  # noqa: F821
+        if KERNEL(J, G, a[k], flags, out[k], ws) != 0:  # noqa: F821
             return k
     return -1
 
 
-def _t2(J, G, a, b, flags, out, start, stop):
+def _t2(J, G, a, b, flags, out, ws, start, stop):
     for k in range(start, stop):
-        if KERNEL(J, G, a[k], b[k], flags, out[k]) != 0:  # noqa: F821
+        if KERNEL(J, G, a[k], b[k], flags, out[k], ws) != 0:  # noqa: F821
             return k
     return -1
 
 
-def _t3(J, G, a, b, c, flags, out, start, stop):
+def _t3(J, G, a, b, c, flags, out, ws, start, stop):
     for k in range(start, stop):
-        if KERNEL(J, G, a[k], b[k], c[k], flags, out[k]) != 0:  # noqa: F821
+        if KERNEL(J, G, a[k], b[k], c[k], flags, out[k], ws) != 0:  # noqa: F821
             return k
     return -1
 
 
-def _t4(J, G, a, b, c, d, flags, out, start, stop):
+def _t4(J, G, a, b, c, d, flags, out, ws, start, stop):
     for k in range(start, stop):
-        if KERNEL(J, G, a[k], b[k], c[k], d[k], flags, out[k]) != 0:  # noqa: F821
+        if KERNEL(J, G, a[k], b[k], c[k], d[k], flags, out[k], ws) != 0:  # noqa: F821
             return k
     return -1
 
@@ -61,17 +67,18 @@ _TEMPLATES = {1: _t1, 2: _t2, 3: _t3, 4: _t4}
 
 # The scalar twin of a kernel writing one number: the number itself, NaN when the kernel
 # failed (the general path then words the error). One configuration's energy pays for one
-# array fewer to unbox and for no numpy allocation (a third of the call).
-def _s1(J, G, a, flags):
-    out = np.empty(1)
-    if KERNEL(J, G, a, flags, out) != 0:  # noqa: F821
+# array fewer to unbox and for no numpy allocation (a third of the call). The number goes
+# through the workspace's last element, which no kernel's layout reaches.
+def _s1(J, G, a, flags, ws):
+    out = ws[ws.shape[0] - 1:]
+    if KERNEL(J, G, a, flags, out, ws) != 0:  # noqa: F821
         return np.nan
     return out[0]
 
 
-def _s2(J, G, a, b, flags):
-    out = np.empty(1)
-    if KERNEL(J, G, a, b, flags, out) != 0:  # noqa: F821
+def _s2(J, G, a, b, flags, ws):
+    out = ws[ws.shape[0] - 1:]
+    if KERNEL(J, G, a, b, flags, out, ws) != 0:  # noqa: F821
         return np.nan
     return out[0]
 
@@ -79,19 +86,44 @@ def _s2(J, G, a, b, flags):
 _SCALAR_TEMPLATES = {1: _s1, 2: _s2}
 
 
-def _bind(kernel, template, prefix: str):
-    keeps_references(kernel)
+# The allocating form ``k(J, G, x_1, ..., x_m, flags, out)``, for compiled callers that keep
+# no workspace of their own (the simulation loop's laws and dynamics).
+def _a1(J, G, a, flags, out):
+    return KERNEL(J, G, a, flags, out, np.empty(workspace_size(J.shape[0])))  # noqa: F821
+
+
+def _a2(J, G, a, b, flags, out):
+    return KERNEL(J, G, a, b, flags, out, np.empty(workspace_size(J.shape[0])))  # noqa: F821
+
+
+def _a3(J, G, a, b, c, flags, out):
+    return KERNEL(J, G, a, b, c, flags, out,  # noqa: F821
+                  np.empty(workspace_size(J.shape[0])))
+
+
+def _a4(J, G, a, b, c, d, flags, out):
+    return KERNEL(J, G, a, b, c, d, flags, out,  # noqa: F821
+                  np.empty(workspace_size(J.shape[0])))
+
+
+_ALLOCATING_TEMPLATES = {1: _a1, 2: _a2, 3: _a3, 4: _a4}
+
+
+def _bind(kernel, template, prefix: str, **opts):
     py_func = kernel.py_func
     name = f"{prefix}_{py_func.__module__.replace('.', '_')}_{py_func.__name__}"
     py = types.FunctionType(template.__code__, {"KERNEL": kernel, "np": np,
+                                                "workspace_size": _workspace_size,
                                                 "__name__": __name__}, name)
     py.__qualname__ = name
     py.__module__ = __name__
-    # The twin allocates nothing: its row views need no reference counts (the caller holds
-    # the arrays), and without them a row costs up to half less (the counts are atomic
-    # operations on cache lines that every thread shares). The scalar twin allocates its
-    # one-element output, so it keeps them.
-    return _jit(py, nogil=True, fastmath=False, refcount=prefix == "scalar")
+    return _jit(py, **opts)
+
+
+# The one formula, compiled for the allocating forms.
+_workspace_size = _jit(internal=True)(workspace_size)
+
+
 
 
 def twin(kernel, arity: int):
@@ -99,14 +131,26 @@ def twin(kernel, arity: int):
     first call, cached on disk)."""
     fn = _TWINS.get(kernel)
     if fn is None:
-        fn = _TWINS[kernel] = _bind(kernel, _TEMPLATES[arity], "batched")
+        fn = _TWINS[kernel] = _bind(kernel, _TEMPLATES[arity], "batched", nogil=True,
+                                    fastmath=False, refcount=False)
     return fn
 
 
 def scalar_twin(kernel, arity: int):
-    """``twin(J, G, x_1, ..., x_m, flags) -> float`` of a ``kernel`` writing one number
+    """``twin(J, G, x_1, ..., x_m, flags, ws) -> float`` of a ``kernel`` writing one number
     (``arity`` joint arrays): that number, or NaN when the kernel's status was not 0."""
     fn = _SCALARS.get(kernel)
     if fn is None:
-        fn = _SCALARS[kernel] = _bind(kernel, _SCALAR_TEMPLATES[arity], "scalar")
+        fn = _SCALARS[kernel] = _bind(kernel, _SCALAR_TEMPLATES[arity], "scalar",
+                                      fastmath=False, refcount=False)
+    return fn
+
+
+def allocating(kernel, arity: int):
+    """``kernel`` without the workspace argument: ``k(J, G, x_1, ..., x_m, flags, out)``,
+    which makes one per call (for compiled callers only)."""
+    fn = _ALLOCATING.get(kernel)
+    if fn is None:
+        fn = _ALLOCATING[kernel] = _bind(kernel, _ALLOCATING_TEMPLATES[arity], "allocating",
+                                         fastmath=False, internal=True)
     return fn

@@ -8,8 +8,10 @@ from __future__ import annotations
 import numpy as np
 
 from kinedyn.compiled import C_GEAR, C_KIND, G_TOOL_P, G_TOOL_R, PRISMATIC
-from kinedyn.kernels import NONFINITE
+from kinedyn.kernels import NONFINITE, OVERFLOW
+from kinedyn.kernels.algebra import all_finite as finite_all
 from kinedyn.kernels._jit import FM, kernel  # noqa: F401  (FM: for the analytic IK until ported)
+from kinedyn.kernels.batch import allocating
 from kinedyn.kernels.algebra import IDENTITY, all_finite, compose, cross, row_pose, write_pose
 from kinedyn.kernels.joint import axes_world, link_pose, pitch
 
@@ -25,17 +27,17 @@ def fk_tuple(J, G, q):
     return compose(X, row_pose(G, G_TOOL_R, G_TOOL_P))
 
 
-@kernel(fastmath=False)
-def fk(J, G, q, flags, out):
+@kernel(fastmath=False, refcount=False)
+def fk_ws(J, G, q, flags, out, ws):
     """End-effector pose of one configuration into ``out`` (4, 4)."""
     if not all_finite(q):
         return NONFINITE
     write_pose(fk_tuple(J, G, q), out)
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
-@kernel(fastmath=False)
-def link_poses(J, G, q, flags, out):
+@kernel(fastmath=False, refcount=False)
+def link_poses_ws(J, G, q, flags, out, ws):
     """Base then every link frame, ``out`` (n + 1, 4, 4)."""
     if not all_finite(q):
         return NONFINITE
@@ -44,7 +46,7 @@ def link_poses(J, G, q, flags, out):
     for i in range(J.shape[0]):
         X = link_pose(J, i, q[i], X)
         write_pose(X, out[i + 1])
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
 @kernel(fastmath=False, internal=True)
@@ -78,8 +80,8 @@ def fk_jacobian(J, G, q, Jw):
     return X
 
 
-@kernel(fastmath=False)
-def jacobian(J, G, q, flags, out):
+@kernel(fastmath=False, refcount=False)
+def jacobian_ws(J, G, q, flags, out, ws):
     """Geometric Jacobian (6, n) of the end-effector origin, rows [v; w], in base axes or in
     end-effector axes with the LOCAL flag."""
     if not all_finite(q):
@@ -95,17 +97,17 @@ def jacobian(J, G, q, flags, out):
                 out[r, i] = X[0] * a0 + X[3] * a1 + X[6] * a2
                 out[r + 1, i] = X[1] * a0 + X[4] * a1 + X[7] * a2
                 out[r + 2, i] = X[2] * a0 + X[5] * a1 + X[8] * a2
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
 
 
-@kernel(fastmath=False)
-def jacobian_dot_qd(J, G, q, qd, flags, out):
+@kernel(fastmath=False, refcount=False)
+def jacobian_dot_qd_ws(J, G, q, qd, flags, out, ws):
     """``J_dot @ qd`` (6,) in world axes: the end-effector origin's classical acceleration
     and angular acceleration at ``qdd = 0``."""
     if not (all_finite(q) and all_finite(qd)):
         return NONFINITE
     n = J.shape[0]
-    s = np.empty((n, 12))  # per joint: z, o, w of the link before, v of the axis point
+    s = ws[:n * 12].reshape((n, 12))  # per joint: z, o, w of the link before, v of the axis point
     X = IDENTITY
     w0 = w1 = w2 = 0.0  # angular velocity of the current link
     v0 = v1 = v2 = 0.0  # velocity of the current link's origin
@@ -152,4 +154,12 @@ def jacobian_dot_qd(J, G, q, qd, flags, out):
             out[0] += zd0 * qk
             out[1] += zd1 * qk
             out[2] += zd2 * qk
-    return 0
+    return 0 if finite_all(out) else OVERFLOW
+
+
+# --- the allocating forms ``k(J, G, x_1, ..., x_m, flags, out)`` ---------------------------
+# For compiled callers that keep no workspace of their own: the simulation loop's laws and
+# dynamics, and the per-robot code generated from it (kinedyn.control._codegen).
+fk = allocating(fk_ws, 1)
+jacobian = allocating(jacobian_ws, 1)
+jacobian_dot_qd = allocating(jacobian_dot_qd_ws, 2)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from kinedyn.errors import ShapeError
+from kinedyn.model._memo import memo
 
 PLANAR_TOL = 1e-9  # [-]: how far from base z a joint axis may point and still be "along" it
 
@@ -19,20 +20,21 @@ def is_planar_xy(robot) -> bool:
     """True when the arm moves in the base x-y plane: every revolute axis parallel to base z
     and every prismatic axis perpendicular to it (at ``q = 0``, which is enough: rotations
     about z keep both properties), so that a 2-D target ``(x, y)`` makes sense."""
-    planar = robot._cache.get("planar_xy")
-    if planar is None:
-        X = np.eye(4)
-        planar = True
-        for j in robot.joints:
-            X = X @ j.origin
-            a = X[:3, :3] @ np.asarray(j.axis, dtype=float)
-            if j.kind == "helical":  # its turn and slide cannot both stay in a plane
-                planar = False
-            elif j.kind == "revolute":
-                planar &= bool(np.linalg.norm(np.cross(a, [0.0, 0.0, 1.0])) < PLANAR_TOL)
-            else:
-                planar &= bool(abs(a[2]) < PLANAR_TOL)
-        robot._cache["planar_xy"] = planar
+    return memo(robot, "planar_xy", lambda: _planar_xy(robot))
+
+
+def _planar_xy(robot) -> bool:
+    X = np.eye(4)
+    planar = True
+    for j in robot.joints:
+        X = X @ j.origin
+        a = X[:3, :3] @ np.asarray(j.axis, dtype=float)
+        if j.kind == "helical":  # its turn and slide cannot both stay in a plane
+            planar = False
+        elif j.kind == "revolute":
+            planar &= bool(np.linalg.norm(np.cross(a, [0.0, 0.0, 1.0])) < PLANAR_TOL)
+        else:
+            planar &= bool(abs(a[2]) < PLANAR_TOL)
     return planar
 
 
@@ -86,12 +88,13 @@ def closed_form(robot) -> dict:
 
     Raises ModelError (saying why) when the robot has none.
     """
+    return memo(robot, "closed_form", lambda: _closed_form(robot))
+
+
+def _closed_form(robot) -> dict:
     from kinedyn.errors import ModelError
     from kinedyn.kinematics.forward import fk
 
-    s = robot._cache.get("closed_form")
-    if s is not None:
-        return s
     if robot.is_symbolic:
         raise ModelError(f"robot {robot.name!r} has symbolic parameters; ik_analytic needs "
                          "numbers", robot.name)
@@ -127,6 +130,4 @@ def closed_form(robot) -> dict:
     if why is not None:
         raise ModelError(f"robot {robot.name!r} has no closed-form inverse kinematics in "
                          f"kinedyn: {why}; use kd.ik (numerical) instead", robot.name)
-    s = {"kind": kind, "size": size, "d": d, "p": p, "X": X, "P": P}
-    robot._cache["closed_form"] = s
-    return s
+    return {"kind": kind, "size": size, "d": d, "p": p, "X": X, "P": P}

@@ -58,6 +58,7 @@ from kinedyn.compiled import compiled
 from kinedyn.errors import ArgumentError, JointLimitError, ShapeError, UnreachableError
 from kinedyn.kinematics import _ik_analytic_kernels as K
 from kinedyn.kinematics._ik_kernels import check_targets, pack_poses, POSE
+from kinedyn.model._memo import memo
 from kinedyn.kinematics._structure import beyond_boundary, closed_form, require_planar_xy
 from kinedyn.spatial import pose_inverse
 
@@ -159,9 +160,10 @@ class AnalyticIKResult:
 
 def _setup(robot) -> dict:
     """Per-robot data (cached): packed arrays, the kernel's geometry vector, limits."""
-    s = robot._cache.get("ik_analytic")
-    if s is not None:
-        return s
+    return memo(robot, "ik_analytic", lambda: _build_setup(robot))
+
+
+def _build_setup(robot) -> dict:
     st = closed_form(robot)
     kind, d, p, X = st["kind"], st["d"], st["p"], st["X"]
     lo = np.asarray(robot.lower, dtype=float)
@@ -192,11 +194,9 @@ def _setup(robot) -> dict:
     free = np.zeros(robot.n, dtype=bool)
     free[list(_FREE[kind])] = True
     wide = (hi - lo) > TURN
-    s = {"kind": kind, "J": c.J, "G": c.G, "g": g, "lo": lo, "hi": hi, "n": robot.n,
-         "free": free, "wide": wide, "turns": wide & np.isfinite(lo) & np.isfinite(hi),
-         "ref0": np.clip(0.0, lo, hi)[None].copy()}
-    robot._cache["ik_analytic"] = s
-    return s
+    return {"kind": kind, "J": c.J, "G": c.G, "g": g, "lo": lo, "hi": hi, "n": robot.n,
+            "free": free, "wide": wide, "turns": wide & np.isfinite(lo) & np.isfinite(hi),
+            "ref0": np.clip(0.0, lo, hi)[None].copy()}
 
 
 def _row(X):

@@ -12,7 +12,7 @@ __all__ = ["fk", "link_poses", "jacobian", "jacobian_dot_qd", "manipulability",
            "jacobian_condition"]
 
 
-@numeric(K.fk, "(4, 4)", frames=True)
+@numeric(K.fk_ws, "(4, 4)", frames=True)
 def fk(robot, q: ArrayLike, *, link=None, out=None) -> np.ndarray:
     """End-effector pose ``X_BE`` in the base frame (or the pose ``X_BL`` of any link).
 
@@ -35,7 +35,7 @@ def fk(robot, q: ArrayLike, *, link=None, out=None) -> np.ndarray:
     """
 
 
-@numeric(K.link_poses, "(n + 1, 4, 4)")
+@numeric(K.link_poses_ws, "(n + 1, 4, 4)")
 def link_poses(robot, q: ArrayLike, *, out=None) -> np.ndarray:
     """Poses of the base and of every link frame, in the base frame.
 
@@ -49,7 +49,7 @@ def link_poses(robot, q: ArrayLike, *, out=None) -> np.ndarray:
     """
 
 
-@numeric(K.jacobian, "(6, n)", choices={"frame": {"world": 0, "local": K.LOCAL}},
+@numeric(K.jacobian_ws, "(6, n)", choices={"frame": {"world": 0, "local": K.LOCAL}},
          frames=True)
 def jacobian(robot, q: ArrayLike, frame: str = "world", *, link=None, out=None) -> np.ndarray:
     """Geometric Jacobian of the end-effector frame origin (or of a link's), rows ``[v; w]``.
@@ -80,7 +80,7 @@ def jacobian(robot, q: ArrayLike, frame: str = "world", *, link=None, out=None) 
     """
 
 
-@numeric(K.jacobian_dot_qd, "(6,)")
+@numeric(K.jacobian_dot_qd_ws, "(6,)")
 def jacobian_dot_qd(robot, q: ArrayLike, qd: ArrayLike, *, out=None) -> np.ndarray:
     """``J_dot(q, qd) @ qd`` for the world-frame Jacobian.
 

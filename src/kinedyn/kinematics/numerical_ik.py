@@ -42,6 +42,7 @@ from kinedyn.compiled import C_P, C_POINT, G_TOOL_P, compiled
 from kinedyn.errors import ShapeError
 from kinedyn.kinematics import _ik_kernels as K
 from kinedyn.kernels.algebra import all_finite
+from kinedyn.model._memo import memo
 from kinedyn.kinematics._structure import beyond_boundary, is_planar_xy, require_planar_xy
 
 __all__ = ["ik", "IKResult"]
@@ -103,18 +104,18 @@ class IKResult:
 
 def _setup(robot):
     """Per-robot data of the wrapper (cached): packed arrays, limits, default start."""
-    s = robot._cache.get("ik")
-    if s is None:
-        c = compiled(robot)
-        lo = np.ascontiguousarray(robot.lower, dtype=np.float64)
-        hi = np.ascontiguousarray(robot.upper, dtype=np.float64)
-        fl, fh = np.isfinite(lo), np.isfinite(hi)
-        mid = np.where(fl & fh, 0.5 * (np.where(fl, lo, 0.0) + np.where(fh, hi, 0.0)), 0.0)
-        mid = np.where(fl & ~fh, np.maximum(np.where(fl, lo, 0.0), 0.0), mid)
-        mid = np.where(~fl & fh, np.minimum(np.where(fh, hi, 0.0), 0.0), mid)
-        s = (c, lo, hi, mid, is_planar_xy(robot), _reach(c))
-        robot._cache["ik"] = s
-    return s
+    return memo(robot, "ik", lambda: _build_setup(robot))
+
+
+def _build_setup(robot):
+    c = compiled(robot)
+    lo = np.ascontiguousarray(robot.lower, dtype=np.float64)
+    hi = np.ascontiguousarray(robot.upper, dtype=np.float64)
+    fl, fh = np.isfinite(lo), np.isfinite(hi)
+    mid = np.where(fl & fh, 0.5 * (np.where(fl, lo, 0.0) + np.where(fh, hi, 0.0)), 0.0)
+    mid = np.where(fl & ~fh, np.maximum(np.where(fl, lo, 0.0), 0.0), mid)
+    mid = np.where(~fl & fh, np.minimum(np.where(fh, hi, 0.0), 0.0), mid)
+    return (c, lo, hi, mid, is_planar_xy(robot), _reach(c))
 
 
 def _reach(c) -> float:

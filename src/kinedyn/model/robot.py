@@ -37,7 +37,9 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from kinedyn.compiled import Packed, pack
 from kinedyn.errors import ModelError, ShapeError
+from kinedyn.model._memo import memo
 from kinedyn.model._build import (JOINT_KINDS, DHRow, check_inertia, combine_bodies, frozen,
                                   frozen_pose, is_symbolic, to_real)
 from kinedyn.model.dh import dh_chain
@@ -125,7 +127,7 @@ class Robot:
         set_("gravity", _frozen(self.gravity, (3,), "gravity", f"robot {self.name!r}", self.name))
         set_("tool", frozen_pose(self.tool, "tool", f"robot {self.name!r}", self.name))
         set_("configurations", self._named_configurations(self.configurations))
-        set_("_cache", {})
+        set_("_memo", {})
 
     def __reduce__(self):
         # As Joint and Link (by the fields, validated again), without the cache; the
@@ -172,16 +174,22 @@ class Robot:
     @property
     def is_symbolic(self) -> bool:
         """True when some parameter is a sympy expression with free symbols."""
-        cached = self._cache.get("is_symbolic")
-        if cached is None:
-            cached = any(
+        return memo(self, "is_symbolic", lambda: any(
                 arr.dtype == object for j in self.joints for arr in (j.origin, j.axis, j.point)
             ) or any(
                 _is_symbolic(l.mass) or l.com.dtype == object or l.inertia.dtype == object
                 for l in self.links
-            ) or self.gravity.dtype == object or self.tool.dtype == object
-            self._cache["is_symbolic"] = cached
-        return cached
+            ) or self.gravity.dtype == object or self.tool.dtype == object)
+
+    @property
+    def packed(self) -> Packed:
+        """The robot as the compiled kernels read it (:class:`kinedyn.compiled.Packed`:
+        ``n``, ``J``, ``G``, ``parent``), built on first use; ModelError for a robot with
+        symbolic parameters."""
+        try:
+            return self._memo["packed"]
+        except KeyError:
+            return memo(self, "packed", lambda: pack(self))
 
     @property
     def all_revolute(self) -> bool:

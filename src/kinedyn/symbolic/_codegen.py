@@ -156,7 +156,8 @@ def generate(n: int, revolute: list, s: list, c: list, q: list, qd: list, blocks
     """Source of a module with kernels ``M``, ``C``, ``g``.
 
     numba: kernels of the layer's signature (:mod:`kinedyn.kernels`),
-    ``M(J, G, q, flags, out) -> status`` and ``C(J, G, q, qd, flags, out)``, whose batched
+    ``M(J, G, q, flags, out, ws) -> status`` and ``C(J, G, q, qd, flags, out, ws)`` (the
+    workspace ``ws`` unused), whose batched
     twins and public call path are :mod:`kinedyn._call`'s; the free parameter symbols
     ``params`` are read from ``G`` ``(k,)`` in this order (``J`` is unused). numpy:
     vectorised ``M(q, p, out)``, ``C(q, qd, p, out)``, ``g(q, p, out)`` over leading
@@ -206,7 +207,7 @@ def generate(n: int, revolute: list, s: list, c: list, q: list, qd: list, blocks
             lines.append(f"def {name}({', '.join(args + ['p'])}, out):")
         else:
             lines.append("@kernel(fastmath=False)")
-            lines.append(f"def {name}(J, G, {', '.join(args)}, flags, out):")
+            lines.append(f"def {name}(J, G, {', '.join(args)}, flags, out, ws):")
             for a in args:
                 lines.append(f"    for v in {a}:")
                 lines.append("        if not isfinite(v):")

@@ -14,7 +14,7 @@ import symengine as se
 
 from kinedyn._call import general, numeric
 from kinedyn._validate import joint_array, not_finite
-from kinedyn.compiled import CompiledRobot
+from kinedyn.compiled import Packed
 from kinedyn.errors import ArgumentError, ModelError, ShapeError
 from kinedyn.symbolic import _codegen
 
@@ -54,7 +54,7 @@ class NumericDynamics:
         self._numba = backend == "numba"
         # The packed arrays the call path hands to the kernels: no joint data (the closed
         # forms carry it), the parameter values in G (none when all are fixed).
-        self._cache = {"compiled": CompiledRobot(n, np.zeros((n, 0)), np.zeros(0))}
+        self._memo = {"packed": Packed(n, np.zeros((n, 0)), np.zeros(0))}
         self._specs = {}
         if self._numba:
             for key, attr, stub, shape in (("M", "mass_matrix", _stub_q, (n, n)),
@@ -171,7 +171,7 @@ class ParametricDynamics(NumericDynamics):
             return self._numpy(getattr(self._m, which), xs, names, tail, P, out)
         spec = self._specs[which]
         if P.ndim == 1:  # one robot: the parameters are the kernel's G
-            c = CompiledRobot(self.n, np.zeros((self.n, 0)), P)
+            c = Packed(self.n, np.zeros((self.n, 0)), P)
             return general(spec, None, c, xs, 0, out)
         # A batch of robots: each distinct parameter row on its own slice of the batch.
         xs = [joint_array(x, self.n, nm) for x, nm in zip(xs, names)]
@@ -186,7 +186,7 @@ class ParametricDynamics(NumericDynamics):
         rows, inverse = np.unique(Pf, axis=0, return_inverse=True)
         for r, prow in enumerate(rows):
             sel = np.flatnonzero(inverse.ravel() == r)
-            c = CompiledRobot(self.n, np.zeros((self.n, 0)), np.ascontiguousarray(prow))
+            c = Packed(self.n, np.zeros((self.n, 0)), np.ascontiguousarray(prow))
             res[sel] = general(spec, None, c, [x[sel] for x in xs], 0, None)
         res = res.reshape(shape + tail)
         if out is not None:
