@@ -295,7 +295,10 @@ class AlphaBound:
     converged: bool
 
 
-_LADDER = (-1.0, 0.0, 0.5, 0.7, 0.85, 0.95)  # the shifts tried, as fractions of alpha_est
+# the shifts tried, as fractions of alpha_est. No negative rung: a negative shift (an
+# armature) leaves Q S != 0, whose rotation costs the bound more than the shift gives back,
+# so a box that fails at 0 is split instead.
+_LADDER = (0.0, 0.5, 0.7, 0.85, 0.95)
 
 
 def _box_values(ch, centers, radii, top, start=None):
