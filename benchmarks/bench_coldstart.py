@@ -165,14 +165,19 @@ def _child(code_or_argv, cache: str, label: str, **extra) -> dict:
     if proc.returncode:
         raise RuntimeError(f"{label} failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
     with open(log) as f:
-        compiled = sum(1 for _ in f)
+        names = [line.split()[1] for line in f]
     cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
-    return {"wall_s": wall, "cpu_s": cpu, "compiled": compiled, "out": proc.stdout}
+    return {"wall_s": wall, "cpu_s": cpu, "compiled": len(names), "names": names,
+            "out": proc.stdout}
 
 
 def _row(what: str, start: str, res: dict, **more) -> dict:
-    return {"what": what, "start": start, "wall_s": res["wall_s"], "cpu_s": res["cpu_s"],
-            "compiled": res["compiled"], **more}
+    row = {"what": what, "start": start, "wall_s": res["wall_s"], "cpu_s": res["cpu_s"],
+           "compiled": res["compiled"], **more}
+    if start != "cold" and 0 < res["compiled"] <= 20:
+        # What a warm cache did not hold: the functions to look at.
+        row["which"] = " ".join(sorted(set(res["names"])))
+    return row
 
 
 def run(quick: bool = False) -> list[dict]:

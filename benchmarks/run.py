@@ -51,13 +51,14 @@ def print_table(rows: list[dict]) -> None:
                   f"{r['anchor']:<{w['anchor']}} {a:>11} {ratio:>7}{loop}")
     if other:
         keys = list(dict.fromkeys(k for r in other for k in r))
-        print("  ".join(f"{k:>14}" for k in keys))
-        for r in other:
-            cells = []
-            for k in keys:
-                v = r.get(k, "")
-                cells.append(f"{v:>14.4g}" if isinstance(v, float) else f"{str(v):>14}")
-            print("  ".join(cells))
+        cells = [[f"{r.get(k, ''):.4g}" if isinstance(r.get(k), float) else str(r.get(k, ""))
+                  for k in keys] for r in other]
+        # Text left-aligned, numbers right-aligned, each column as wide as its cells.
+        left = [all(not isinstance(r.get(k), (int, float)) for r in other) for k in keys]
+        w = [max(len(k), *(len(c[j]) for c in cells)) for j, k in enumerate(keys)]
+        for line in [keys] + cells:
+            print("  ".join(f"{c:<{w[j]}}" if left[j] else f"{c:>{w[j]}}"
+                            for j, c in enumerate(line)).rstrip())
 
 
 def main(argv=None) -> int:
