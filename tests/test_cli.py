@@ -144,6 +144,13 @@ def test_derive_latex(capsys):
     assert "\\cos" in out and "m_{2}" in out
 
 
+def test_derive_planar3r_is_in_symbols_unless_asked_for_numbers(capsys):
+    code, out, _ = run(capsys, "derive", "planar3r")
+    assert code == 0 and "lc3" in out and "m3" in out  # the parameters as symbols
+    code, out, _ = run(capsys, "derive", "planar3r", "--numeric")
+    assert code == 0 and "lc3" not in out and "cos(q3)" in out
+
+
 def test_console_script_is_installed():
     exe = shutil.which("kinedyn") or str(Path(sys.executable).with_name("kinedyn"))
     assert Path(exe).exists(), "the kinedyn console script is not installed"

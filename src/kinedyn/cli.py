@@ -445,9 +445,13 @@ def cmd_dynamics(args) -> None:
     _emit(args, data, text)
 
 
+# Built-ins whose parameters can be sympy symbols: `kinedyn derive` shows them in symbols.
+SYMBOLIC_MODELS = ("planar2r", "planar3r")
+
+
 def cmd_derive(args) -> None:
-    if args.model == "planar2r" and not (args.numeric or args.param or args.tip):
-        robot = kd.models.planar2r(symbolic=True)
+    if args.model in SYMBOLIC_MODELS and not (args.numeric or args.param or args.tip):
+        robot = kd.models.load(args.model, symbolic=True)
     else:  # any model option asks for that robot's numbers (and --tip is checked there)
         robot = _robot_of(args)
     t0 = time.perf_counter()
@@ -575,7 +579,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--latex", action="store_true", help="print a LaTeX fragment")
     s.add_argument("--steps", action="store_true", help="include the intermediate steps")
     s.add_argument("--numeric", action="store_true",
-                   help="planar2r: derive with its numbers rather than its symbols")
+                   help="planar2r, planar3r: derive with their numbers rather than symbols")
     s.add_argument("--no-simplify", action="store_true", help="skip simplification")
     s.add_argument("--no-snap", action="store_true",
                    help="keep angles within 1e-6 rad of multiples of pi/12 as given")

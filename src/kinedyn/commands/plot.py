@@ -1,4 +1,4 @@
-"""``kinedyn plot``: draw the arm at a configuration (or a planar arm's workspace) to a file."""
+"""``kinedyn plot``: draw the arm at a configuration (or its workspace) to a file."""
 from __future__ import annotations
 
 
@@ -11,7 +11,8 @@ def register(sub, model_arg) -> None:
                    ".svg, .jpg, ...: those matplotlib writes)")
     s.add_argument("--frames", action="store_true", help="draw the link frames")
     s.add_argument("--workspace", action="store_true",
-                   help="draw the workspace of a planar arm under the arm")
+                   help="draw the workspace under the arm (a planar arm's reachable "
+                        "area; a spatial arm's as a 3-D point cloud)")
     s.set_defaults(fn=run)
 
 
