@@ -152,3 +152,15 @@ def test_chain_refuses_a_model_it_does_not_reproduce(monkeypatch):
     monkeypatch.setattr(kd, "mass_matrix", lambda robot, q: 1.01 * real(robot, q))
     with pytest.raises(ModelError, match="does not reproduce mass_matrix"):
         A.chain(arm)
+
+
+@pytest.mark.parametrize("source", ["built-in", "urdf"])
+def test_ur5_bound_positive_within_2x(source):
+    """Issue 20 item 4: the rigorous alpha of the UR5 (over the torus: its limits are two
+    turns) is positive and within 2x of the true minimum; the other routes gave -2.4."""
+    robot = (kd.models.load("ur5") if source == "built-in" else
+             kd.Robot.from_urdf(kd.models.example_robot_data("ur_description/urdf/ur5_robot.urdf")))
+    dom = _domain(robot, None)
+    truth = true_alpha(robot, dom.lo, dom.hi, samples=4096)
+    res = A.alpha_bound(A.chain(robot), (dom.lo, dom.hi), truth, budget=4000)
+    assert truth / 2 <= res.bound <= truth

@@ -442,7 +442,9 @@ def _bounds(robot, est, boxes, rtol, client, progress, q, dom=None) -> tuple[dic
         # (the route that gave alpha's bound is the one whose budget the notes report)
         out["alpha"], info["alpha"] = a_s, res
     a_r, res = _articulated_alpha(robot, dom, est["alpha"], boxes)
-    if res is not None and a_r > out["alpha"]:
+    # (a proof below the working precision of M, _SINGULAR_RTOL lambda_max, is one about the
+    # exact model only: the computed M cannot be told from singular there, so it is not used)
+    if res is not None and a_r > out["alpha"] and a_r > _SINGULAR_RTOL * abs(est["beta"]):
         out["alpha"], info["alpha"] = a_r, res
     # M's expansion is symmetric to within its margin: sum_k ||A_k - A_k^T||_F + its pad
     # bounds max_q ||M(q) - M(q)^T||_F, a proof of the symmetry of the model
@@ -521,7 +523,9 @@ def certify(robot, *, samples: int = DEFAULT_SAMPLES, seed: int | None = None,
     if bnd is not None:
         notes.append("bounds: branch and bound over boxes of the domain on the exact Fourier "
                      "expansion of M and g (degree <= 2 and <= 1 per joint), with a Taylor "
-                     "remainder; see kinedyn.properties.bounds. Unsettled budgets: " +
+                     "remainder; see kinedyn.properties.bounds; alpha also by the "
+                     "articulated-body recursion of M - alpha I on boxes (the best of the "
+                     "routes; kinedyn.properties.articulated). Unsettled budgets: " +
                      (", ".join(k for k, r in info.items() if not r.converged) or "none"))
     return PropertyReport(robot.name, robot.n, robot.kind_string, tuple(entries), int(samples),
                           int(seed), time.perf_counter() - t0, tuple(notes), dom.name,
