@@ -10,6 +10,7 @@ from kinedyn import control
 import importlib
 
 sim = importlib.import_module("kinedyn.control.simulate")
+run_mod = importlib.import_module("kinedyn.control._compiled_run")
 
 
 def _run(arm, t, **kw):
@@ -29,13 +30,13 @@ def test_auto_generates_for_a_long_run_then_reuses_what_is_compiled(monkeypatch)
     short = _run(other, t)                                  # short, nothing compiled
     assert not short.codegen and short.success
 
-    monkeypatch.setattr(sim, "AUTO_CODEGEN_STEPS", 400)     # "long enough" for this run
+    monkeypatch.setattr(run_mod, "AUTO_CODEGEN_STEPS", 400)     # "long enough" for this run
     long = _run(arm, t)
     assert long.codegen and long.success
     np.testing.assert_allclose(long.q, generic.q, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(long.V, generic.V, rtol=1e-10, atol=1e-12)
 
-    monkeypatch.setattr(sim, "AUTO_CODEGEN_STEPS", 10**12)  # never long enough now
+    monkeypatch.setattr(run_mod, "AUTO_CODEGEN_STEPS", 10**12)  # never long enough now
     again = _run(arm, t[:50])                               # but compiled: it is used
     assert again.codegen
     np.testing.assert_allclose(again.q, generic.q[:50], rtol=1e-12, atol=1e-12)

@@ -17,6 +17,8 @@ from kinedyn.control import PDGravity, simulate
 from kinedyn.control.simulate import StepSizeWarning, check_result_size
 
 SIM = importlib.import_module("kinedyn.control.simulate")  # the module, not the function
+RUN = importlib.import_module("kinedyn.control._compiled_run")
+COMMON = importlib.import_module("kinedyn.control._common")
 ARM = kd.models.planar2r()
 
 
@@ -176,7 +178,7 @@ def test_ctrl_c_stops_the_compiled_loop_at_its_next_chunk(monkeypatch):
         return interrupted
 
     monkeypatch.setattr(_codegen, "law_kernel", law_kernel)
-    monkeypatch.setattr(SIM, "CHUNK_STEPS", 16)
+    monkeypatch.setattr(RUN, "CHUNK_STEPS", 16)
     t = np.linspace(0.0, 1.0, 101)
     res = simulate(ARM, [0.1, 0.2], [0.0, 0.0], t, method="rk4", codegen=False)
     assert len(calls) == 1  # one chunk ran, the next did not start
@@ -228,13 +230,13 @@ def test_adaptive_run_matches_solve_ivp_with_the_event():
 
 
 def test_automatic_progress_bar_on_a_long_run(monkeypatch, capsys):
-    monkeypatch.setattr(SIM, "PROGRESS_DELAY", 0.0)  # every run is "long"
+    monkeypatch.setattr(COMMON, "PROGRESS_DELAY", 0.0)  # every run is "long"
     t = np.linspace(0.0, 1.0, 11)
     simulate(ARM, [0.1, 0.2], [0.0, 0.0], t)  # default: progress=None
     assert "simulate (RK45)" in capsys.readouterr().err
     simulate(ARM, [0.1, 0.2], [0.0, 0.0], t, progress=False)
     assert capsys.readouterr().err == ""
-    monkeypatch.setattr(SIM, "PROGRESS_DELAY", 1e9)  # a short run shows nothing
+    monkeypatch.setattr(COMMON, "PROGRESS_DELAY", 1e9)  # a short run shows nothing
     simulate(ARM, [0.1, 0.2], [0.0, 0.0], t)
     assert capsys.readouterr().err == ""
 

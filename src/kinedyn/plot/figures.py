@@ -228,7 +228,7 @@ def workspace(robot, *, samples: int = 20000, seed: int = 0, ax=None):
 
 def _series(x):
     """``(t, q, qd, tau)`` of a SimulationResult, or of a trajectory sampled on 400 times."""
-    from kinedyn.control.simulate import SimulationResult
+    from kinedyn.control.result import SimulationResult
     from kinedyn.trajectory import Trajectory
 
     if isinstance(x, SimulationResult):
@@ -357,7 +357,7 @@ def lyapunov(result):
         the Figure: axes 0 holds ``V`` (line 0), axes 1 ``Vdot`` (line 0), axes 2 the
         energy (line 0).
     """
-    from kinedyn.control.simulate import SimulationResult
+    from kinedyn.control.result import SimulationResult
 
     if not isinstance(result, SimulationResult) or result.q.ndim != 2:
         raise ArgumentError("result", result, "expected the SimulationResult of one run")
@@ -557,7 +557,7 @@ def summary(robot, result, *, title: str | None = None):
         axes line 0 is ``result.V``; the reference's lines have ``gid`` ``"reference"``
         (a set point's ``"set point"``).
     """
-    from kinedyn.control.simulate import SimulationResult
+    from kinedyn.control.result import SimulationResult
     from kinedyn.kinematics import link_poses
 
     if not isinstance(result, SimulationResult) or result.q.ndim != 2:
