@@ -8,7 +8,8 @@ print their own columns.
 
 Areas run only when named with ``--only`` (``EXTRA``): ``versions``, every batched function
 now against 0.1.0's, alternately in two worker processes (``bench_versions.py``: a
-``git worktree`` of 0.1.0 and two warm-ups with empty caches, a few minutes).
+``git worktree`` of 0.1.0, so it needs the repository's history, and two warm-ups with empty
+caches: about a minute).
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 AREAS = ("kinematics", "dynamics", "derivatives", "ik", "ik_analytic", "symbolic", "certify",
          "simulation", "coldstart")
-EXTRA = ("versions",)  # not in the default run: longer than a minute
+EXTRA = ("versions",)  # not in the default run: needs git history, about a minute
 
 
 def print_table(rows: list[dict]) -> None:
