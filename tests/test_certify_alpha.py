@@ -8,11 +8,16 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
+from scipy.optimize import minimize
 
 import kinedyn as kd
+from kinedyn.errors import ModelError
 from kinedyn.properties import _tour
+from kinedyn.properties import articulated as A
+from kinedyn.properties.certify import _domain
 
-FAST = dict(samples=32, seed=0, boxes=40)
+FAST = {"samples": 32, "seed": 0, "boxes": 40}
 
 
 def massless_tip(robot):
@@ -47,17 +52,11 @@ def test_bench_certify_rows_of_an_unavailable_alpha(monkeypatch):
     rows = bench.run(quick=True)
     alpha = [r for r in rows if r["what"] == "alpha gap"]
     assert len(alpha) == 1 and alpha[0]["value"] is None and "singular" in alpha[0]["note"]
-    beta = [r for r in rows if r["what"] == "beta gap"][0]
+    beta = next(r for r in rows if r["what"] == "beta gap")
     assert beta["value"] >= 0 and beta["bound"] >= beta["estimate"]
 
 
 # -- the articulated-body bound of alpha (kinedyn.properties.articulated) -------------------
-from scipy.optimize import minimize  # noqa: E402
-import pytest  # noqa: E402
-
-from kinedyn.errors import ModelError  # noqa: E402
-from kinedyn.properties import articulated as A  # noqa: E402
-from kinedyn.properties.certify import _domain  # noqa: E402
 
 
 def true_alpha(robot, lo, hi, samples=20000, seed=0):
@@ -66,7 +65,9 @@ def true_alpha(robot, lo, hi, samples=20000, seed=0):
     rng = np.random.default_rng(seed)
     q = rng.uniform(lo, hi, (samples, robot.n))
     lam = np.linalg.eigvalsh(kd.mass_matrix(robot, q))[:, 0]
-    f = lambda x: float(np.linalg.eigvalsh(kd.mass_matrix(robot, np.clip(x, lo, hi)))[0])  # noqa: E731
+    def f(x):
+        return float(np.linalg.eigvalsh(kd.mass_matrix(robot, np.clip(x, lo, hi)))[0])
+
     best = float(lam.min())
     for x0 in q[np.argsort(lam)[:5]]:
         res = minimize(f, x0, method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-16,

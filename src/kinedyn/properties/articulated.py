@@ -48,7 +48,7 @@ import numpy as np
 
 from kinedyn.errors import ModelError
 
-__all__ = ["Chain", "chain", "alpha_bound", "AlphaBound"]
+__all__ = ["AlphaBound", "Chain", "alpha_bound", "chain"]
 
 _MARGIN = 1e-12   # relative round-off margin of every Loewner bound and pivot (see above)
 _BISECT = 12      # bisection steps of a box's t (resolution 2^-12 of the bracket)

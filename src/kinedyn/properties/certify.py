@@ -401,7 +401,7 @@ def _scaled_alpha(polys, q, budget, rtol, client, box=None,
     return best, best_res
 
 
-_ALPHA_ARTICULATED = 0.25  # weight of the box budget of alpha's articulated-body route
+_ALPHA_ARTICULATED = 1.0  # weight of alpha's articulated-body budget (cheap: ~0.3 ms a box)
 
 
 def _articulated_alpha(robot, dom, alpha_est, boxes) -> tuple[float, A.AlphaBound | None]:
