@@ -84,6 +84,7 @@ RECEIVERS = [("kinedyn", name) for name in (
     ("kinedyn.control", "simulate"),
     ("kinedyn.plot", "arm"), ("kinedyn.plot", "workspace"), ("kinedyn.plot", "summary"),
     ("kinedyn.plot", "animate"),
+    ("kinedyn.view", "scene"),
 ]
 
 
@@ -142,6 +143,7 @@ RECIPES = {
     "simulate": (lambda pos: ["--to", *Q2S, "--duration", "0.02", "--rate", "1000",
                               "--json"], _check_simulate),
     "plot": (lambda pos: ["--q", *Q2S, "--out", "OUT", "--json"], _check_plot),
+    "view": (lambda pos: ["--q", *Q2S, "--html", "OUT.html"], None),
 }
 
 
@@ -182,7 +184,8 @@ def test_every_subcommand_builds_the_robot_its_model_options_name(command, optio
     pos = [str(v) for v in kd.fk(expected, Q2)[:3, 3]]
     if model == "planar2r":
         pos = pos[:2]
-    argv = [str(tmp_path / "arm.png") if a == "OUT" else a for a in argv_of(pos)]
+    files = {"OUT": str(tmp_path / "arm.png"), "OUT.html": str(tmp_path / "arm.html")}
+    argv = [files.get(a, a) for a in argv_of(pos)]
     code = cli.main([command, model, *extra, *argv])
     watching[0] = False
     out, err = capsys.readouterr()
