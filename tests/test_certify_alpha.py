@@ -165,3 +165,22 @@ def test_ur5_bound_positive_within_2x(source):
     truth = true_alpha(robot, dom.lo, dom.hi, samples=4096)
     res = A.alpha_bound(A.chain(robot), (dom.lo, dom.hi), truth, budget=4000)
     assert truth / 2 <= res.bound <= truth
+
+
+def test_rotated_matrix_is_its_degree_2_expansion():
+    """``X_R(c + phi)^T Q X_R(c + phi)`` equals ``Y(c) + A1 (cos phi - 1) + B1 sin phi +
+    A2 (cos 2 phi - 1) + B2 sin 2 phi`` from five samples, at angles far from them (the
+    premise of the per-box lower bounds), for every joint of the PUMA 560."""
+    ch = A.chain(kd.models.load("puma560"))
+    rng = np.random.default_rng(0)
+    G = rng.standard_normal((4, 6, 6))
+    Q = G @ np.swapaxes(G, -1, -2)
+    c = rng.uniform(-np.pi, np.pi, 4)
+    for k in range(ch.n):
+        Yc, (A1, B1, A2, B2) = A._rotated(ch, k, Q, c)
+        for phi in (0.3, -1.1, 2.9):
+            XR = ch.joint(k, c + phi) @ np.linalg.inv(ch.XG[k])
+            direct = np.swapaxes(XR, -1, -2) @ Q @ XR
+            series = (Yc + A1 * (np.cos(phi) - 1) + B1 * np.sin(phi)
+                      + A2 * (np.cos(2 * phi) - 1) + B2 * np.sin(2 * phi))
+            np.testing.assert_allclose(series, direct, atol=1e-12 * np.abs(direct).max())

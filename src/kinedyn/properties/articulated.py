@@ -37,7 +37,9 @@ value over the boxes. Round-off is covered by a relative margin of ``1e-12`` (10
 the worst accumulated error of these few 6 x 6 products, eigendecompositions and 5-point
 transforms): each ``L`` is lowered by ``1e-12`` times the sum of the Frobenius norms of the
 matrices it is made of (times the 6 x 6 identity), and each pivot must exceed ``1e-12 (|S|^T
-|L| |S| + |t|)``. The chain (frames, screws, inertias) is checked against the compiled
+|L| |S| + |t|)``; where ``G^1/2`` and ``G^-1/2`` are computed, their product ``T`` is not
+exactly ``I`` (round-off times the condition of ``G``), and the computed ``||N - T N
+T^T||_F`` joins each term's loss. The chain (frames, screws, inertias) is checked against the compiled
 ``mass_matrix`` at random configurations before anything is proved from it.
 """
 from __future__ import annotations
@@ -264,11 +266,16 @@ def _passes(ch: Chain, centers: np.ndarray, radii: np.ndarray, t: np.ndarray):
         wg = np.abs(wg) + _REG * np.abs(wg).max(-1, keepdims=True) + 1e-300
         Gh = (Vg * np.sqrt(wg)[..., None, :]) @ np.swapaxes(Vg, -1, -2)
         Gi = (Vg / np.sqrt(wg)[..., None, :]) @ np.swapaxes(Vg, -1, -2)
+        # (Gh Gi = T is I only to round-off times cond(G), up to 1e6: Gh |Gi N Gi| Gh bounds
+        # T N T^T, so the difference N - T N T^T, computed, joins the loss)
+        T = Gh @ Gi
         for (mid, rad), N in zip(_intervals(radii[:, k]), terms):
             w, V = np.linalg.eigh(_sym(Gi @ N @ Gi))
             absN = Gh @ ((V * np.abs(w)[..., None, :]) @ np.swapaxes(V, -1, -2)) @ Gh
-            low = low + mid[:, None, None] * N - rad[:, None, None] * absN
-            size = size + _fro(N) + _fro(absN)
+            skew = _fro(N - T @ N @ np.swapaxes(T, -1, -2))
+            low = low + mid[:, None, None] * N - rad[:, None, None] * (absN + skew[:, None,
+                                                                                  None] * eye)
+            size = size + _fro(N) + _fro(absN) + skew
             cost[:, k] += (np.abs(mid) + rad) * np.abs(w).max(-1)
         XG = ch.XG[k]
         L = ch.I[k - 1] + XG.T @ low @ XG
