@@ -631,3 +631,18 @@ def test_the_table_shows_pitch_and_gear():
     text = str(_ur3())
     assert "revolute gear 1.41421" in text
     assert "helical 0.1 m/rad" in str(kd.Robot.from_screws(S_FK, M_FK))
+
+
+def test_the_printed_table_shows_where_an_axis_passes():
+    # A screw axis off its frame's origin: the table must say where it passes, or a reader
+    # would take joint1 to turn about the base's own z axis.
+    S = np.array([[0, 0, 1, 4, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, -1, -6, 0, -0.1]]).T
+    M = np.array([[-1, 0, 0, 0], [0, 1, 0, 6], [0, 0, -1, 2], [0, 0, 0, 1]], dtype=float)
+    text = str(kd.Robot.from_screws(S, M))
+    assert "through [m]" in text
+    row1 = next(line for line in text.splitlines() if line.strip().startswith("joint1"))
+    assert "(0, 4, 0)" in row1
+    row3 = next(line for line in text.splitlines() if line.strip().startswith("joint3"))
+    assert "(0, 6, 0)" in row3
+    # axes through their frames' origins (URDF): no such column
+    assert "through" not in str(kd.models.load("planar2r"))

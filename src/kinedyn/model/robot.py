@@ -342,6 +342,12 @@ class Robot:
         else:
             head = ["joint", "kind", "xyz [m]", "rpy [rad]", "axis", "limits", "link",
                     "mass [kg]"]
+        # An axis off its frame's origin (screw descriptions, some DH-like models): the
+        # point it passes through, without which the table would show it through the origin.
+        points = conv is None and any(j.kind != "prismatic" and np.any(j.point != 0)
+                                      for j in self.joints)
+        if points:
+            head.insert(5, "through [m]")
         rows = []
         for j, l in zip(self.joints, self.links):
             unit = "m" if j.kind == "prismatic" else "rad"
@@ -351,6 +357,8 @@ class Robot:
                 geo = [_num(j.dh[0]), _angle(j.dh[1]), _num(j.dh[2]), _angle(j.dh[3])]
             else:
                 geo = [_vec(j.origin[:3, 3]), _vec(_rpy(j.origin)), _vec(j.axis)]
+                if points:
+                    geo.append("-" if j.kind == "prismatic" else _vec(j.point))
             kind = j.kind + (f" {_num(j.pitch)} m/rad" if j.kind == "helical" else "") \
                 + (f" gear {_num(j.gear)}" if j.gear != 1.0 else "")
             rows.append([j.name, kind, *geo, lim, l.name, _num(l.mass)])
