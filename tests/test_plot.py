@@ -91,6 +91,11 @@ def test_workspace_of_a_spatial_arm_is_a_3d_cloud():
                               name="gantry")
     with pytest.raises(kd.ArgumentError, match="prismatic without limits"):
         plot.workspace(gantry)
+    # a helical joint slides too, and is named as what it is
+    S = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.05]]).T
+    screw = kd.Robot.from_screws(S, np.eye(4), name="screw")
+    with pytest.raises(kd.ArgumentError, match="'joint1' is helical without limits"):
+        plot.workspace(screw)
 
 
 def test_trajectories_lines_are_the_run(run):

@@ -184,8 +184,8 @@ def workspace(robot, *, samples: int = 20000, seed: int = 0, ax=None):
         the sampled ``q``, kept as ``fig.kinedyn_q``; in 3-D ``._offsets3d``).
 
     Raises:
-        ArgumentError: ``samples`` not an int >= 1; a prismatic joint without limits (an
-            unbounded workspace).
+        ArgumentError: ``samples`` not an int >= 1; a prismatic or helical joint without
+            limits (an unbounded workspace).
     """
     from kinedyn.models import as_robot
     from kinedyn.kinematics import fk, link_poses
@@ -198,8 +198,9 @@ def workspace(robot, *, samples: int = 20000, seed: int = 0, ax=None):
     for i, j in enumerate(robot.joints):
         if not np.isfinite(lo[i]) or not np.isfinite(hi[i]):
             if j.kind != "revolute":
-                raise ArgumentError("robot", robot.name, f"joint {j.name!r} is prismatic "
-                                    "without limits: its workspace is unbounded")
+                raise ArgumentError("robot", robot.name, f"joint {j.name!r} is {j.kind} "
+                                    "without limits: it slides without bound, so the "
+                                    "workspace is unbounded")
             lo[i], hi[i] = -np.pi, np.pi
     q = np.random.default_rng(seed).uniform(lo, hi, (int(samples), robot.n))
     p = fk(robot, q)[:, :3, 3]
