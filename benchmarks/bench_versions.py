@@ -22,8 +22,8 @@ keeps its best round. The ratio is now / 0.1.0 (below 1: faster now).
 Functions: ``fk``, ``jacobian``, ``rnea``, ``mass_matrix``, ``coriolis_matrix``,
 ``gravity_vector``, ``forward_dynamics``. Not in ``run.py``'s default areas: it needs the
 repository's history (a source archive has none), and with the two warm-ups (both versions
-compile from empty caches, 30 to 40 s at once on two cores) it takes about a minute (50 to
-55 s on the loaded 2-core machine of 2026-12-18).
+compile from empty caches, at once) it takes 20 s on an idle 2-core machine, 50 to 55 s on
+a loaded one (2026-12-18).
 """
 from __future__ import annotations
 

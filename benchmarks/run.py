@@ -9,7 +9,7 @@ print their own columns.
 Areas run only when named with ``--only`` (``EXTRA``): ``versions``, every batched function
 now against 0.1.0's, alternately in two worker processes (``bench_versions.py``: a
 ``git worktree`` of 0.1.0, so it needs the repository's history, and two warm-ups with empty
-caches: about a minute).
+caches: 20 s idle, about a minute under load).
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 AREAS = ("kinematics", "dynamics", "derivatives", "ik", "ik_analytic", "symbolic", "certify",
          "simulation", "coldstart")
-EXTRA = ("versions",)  # not in the default run: needs git history, about a minute
+EXTRA = ("versions",)  # not in the default run: needs git history, up to a minute
 
 
 def print_table(rows: list[dict]) -> None:
