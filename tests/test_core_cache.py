@@ -319,3 +319,36 @@ def test_generated_wrappers_show_their_source_and_traceback_lines():
         frames = traceback.extract_tb(exc.__traceback__)
     wrapper = [f for f in frames if f.filename == "<kinedyn wrapper rnea>"]
     assert wrapper and all(f.line for f in wrapper)
+
+
+_BATCHED = textwrap.dedent("""
+    from numba.core import event
+    names = []
+    class Count(event.Listener):
+        def on_start(self, ev):
+            names.append(ev.data["dispatcher"].py_func.__qualname__)
+        def on_end(self, ev):
+            pass
+    event.register("numba:compile", Count())
+    import numpy as np, kinedyn as kd
+    from kinedyn.control import _codegen
+    r = kd.models.load("planar2r")
+    Q = np.zeros((1000, 2))
+    kd.gravity_vector(r, Q)                          # a batch over two threads
+    _codegen.dynamics_kernels(r.packed.J, r.packed.G)  # what code generation calls first
+    print(" ".join(names) or "-")
+""")
+
+
+@pytest.mark.slow
+def test_a_second_process_compiles_nothing_of_a_batch_or_of_code_generation(tmp_path):
+    # The threads of a batch each met the twin's cache half made (one compiled with none,
+    # in every process), and code generation called a helper from Python (whose entry is
+    # never cached): a tour after `kinedyn warmup` compiled both again.
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nb"), KINEDYN_QUIET="1",
+               KINEDYN_CACHE=str(tmp_path / "kc"), KINEDYN_NUM_THREADS="2")
+    runs = [subprocess.run([sys.executable, "-c", _BATCHED], env=env, capture_output=True,
+                           text=True, timeout=600, check=True).stdout.split()
+            for _ in range(2)]
+    assert any(name.startswith("batched_") for name in runs[0])  # the first one compiled
+    assert runs[1] == ["-"], runs[1]

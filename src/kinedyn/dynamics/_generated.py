@@ -38,11 +38,23 @@ from kinedyn.compiled import (
     PRISMATIC,
 )
 from kinedyn.dynamics._kernels import ARMATURE, FRICTION
+from kinedyn.kernels._jit import kernel
 from kinedyn.kernels.joint import inertia_world
 from kinedyn.kernels.tape import Tape, Var, add, dot, mul, neg, snap, sub
 
 __all__ = ["aba_source", "rnea_source", "gravity_source", "kinetic_source",
            "potential_source"]
+
+
+@kernel(fastmath=False)
+def _shifted_inertia(J, i, x, y, z, out):
+    """Link ``i``'s inertial parameters about the point ``(-x, -y, -z)`` of its frame, in its
+    axes (the layer's parallel-axis shift, :func:`~kinedyn.kernels.joint.inertia_world`,
+    to the pose at ``(x, y, z)``): a kernel of its own, so that Python's call is cached on
+    disk like every kernel (a helper called from Python compiled again in every process)."""
+    I = inertia_world(J, i, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, x, y, z))
+    for k in range(10):
+        out[k] = I[k]
 
 
 # --- 3-vectors and 3x3 matrices as lists ------------------------------------------------
@@ -115,8 +127,8 @@ def _frames(J):
         p0[np.abs(p0) <= 1e-14 * (1.0 + np.abs(pj).max() + np.abs(r).max()
                                    + np.abs(r_prev).max())] = 0.0
         # the parameters about r: the layer's parallel-axis shift, to a pose at -r
-        shifted = np.array(inertia_world(J, i, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0,
-                                                -r[0], -r[1], -r[2])))
+        shifted = np.empty(10)
+        _shifted_inertia(J, i, -r[0], -r[1], -r[2], shifted)
         m, h = shifted[0], np.array(J[i, C_INERTIA + 1:C_INERTIA + 4], dtype=float)
         Io = J[i, C_INERTIA + 4:C_INERTIA + 10]
         hr, Ir = shifted[1:4], shifted[4:10]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import threading
 import warnings
 
 import numba
@@ -29,6 +30,16 @@ FM = frozenset({"contract"})
 __all__ = ["kernel", "InternalDispatcher", "FM", "ensure_cache"]
 
 _fallback: dict = {}  # "cache": the option that works when numba's own locations do not
+_cache_lock = threading.Lock()  # making a dispatcher's disk cache (ensure_cache)
+
+
+def _after_fork_in_child() -> None:
+    global _cache_lock
+    _cache_lock = threading.Lock()  # another thread may have held it at the fork
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
 class LayerDispatcher(CPUDispatcher):
@@ -110,10 +121,17 @@ def _njit(f, opts: dict):
 def ensure_cache(disp):
     """The disk cache of a kernel's dispatcher, made on first need: a :class:`PackageCache`
     stamped with every source the kernel depends on; where no location is writable, one
-    in a private temporary directory, else none (numba's ``NullCache``), with one warning."""
+    in a private temporary directory, else none (numba's ``NullCache``), with one warning.
+
+    Thread-safe: the batched twins are first called from every thread of a batch at once,
+    and a thread that saw the cache pending but not yet made went on with numba's
+    ``NullCache``: it compiled instead of loading, in every process (a tour after
+    ``kinedyn warmup`` compiled the twins again)."""
     if getattr(disp, "_cache_pending", False):
-        disp._cache_pending = False
-        disp._cache = _make_cache(disp.py_func)
+        with _cache_lock:
+            if disp._cache_pending:
+                disp._cache = _make_cache(disp.py_func)
+                disp._cache_pending = False
     return disp._cache
 
 
