@@ -242,6 +242,19 @@ def test_prismatic_robot_constants_on_the_limit_box():
         certify(scara, samples=64, method="bound")
 
 
+def test_the_note_names_each_sliding_joint_by_its_kind():
+    import dataclasses
+
+    scara = kd.models.load("scara")
+    i = next(i for i, j in enumerate(scara.joints) if not j.is_revolute)
+    note = " ".join(certify(scara, samples=64, seed=1).notes)
+    assert f"{scara.joints[i].name} (prismatic)" in note
+    joints = list(scara.joints)  # the same joint as a screw: it turns as it slides
+    joints[i] = dataclasses.replace(joints[i], kind="helical", pitch=0.01, point=np.zeros(3))
+    note = " ".join(certify(scara.replace(joints=tuple(joints)), samples=64, seed=1).notes)
+    assert f"{scara.joints[i].name} (helical)" in note and "prismatic" not in note
+
+
 def test_prismatic_joint_without_limits_is_a_model_error():
     scara = kd.models.load("scara")
     i = next(i for i, j in enumerate(scara.joints) if not j.is_revolute)

@@ -546,8 +546,9 @@ def _domain_note(robot, dom, bnd) -> str:
     if dom.revolute:
         return where + "; " + ("rigorous bounds over the same box" if bnd is not None
                                else "no rigorous bounds")
-    pris = [j.name for j in robot.joints if not j.is_revolute]
-    return (f"{where}; prismatic joints {', '.join(pris)}: alpha, beta, k_M, k_c, k and k_g "
+    sliding = [f"{j.name} ({j.kind})" for j in robot.joints if not j.is_revolute]
+    return (f"{where}; joints that slide, {', '.join(sliding)}: alpha, beta, k_M, k_c, k and "
+            "k_g "
             "are suprema over the limit box only (SPEC.md: for k_c, k, k_g the constants "
             "exist on the whole joint space for revolute joints only); estimates sampled, no "
             "rigorous bounds")
