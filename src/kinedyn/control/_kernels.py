@@ -52,7 +52,8 @@ from kinedyn.dynamics._kernels import ARMATURE
 from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, potential, rnea
 from kinedyn.dynamics._regressor_kernels import SLOTINE, regressor
 from kinedyn.kernels._jit import kernel
-from kinedyn.kernels.algebra import cholesky_solve, log_so3
+from kinedyn.kernels.algebra import (cholesky_factor, cholesky_solve, cholesky_substitute,
+                                     log_so3)
 from kinedyn.kinematics._kernels import fk_jacobian, jacobian_dot_qd
 from kinedyn.trajectory._pp import pp_eval
 
@@ -166,41 +167,6 @@ S_J, S_Z, S_A, S_E, S_ED, S_XDD, S_JDQD, S_F, S_W, S_STAT, S_A0, S_ZERO, S_EIG =
     0, 6, 12, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27
 S_L = 33
 S_ROWS = 33
-
-
-@njit(internal=True)
-def _chol(A, k):
-    """``A[:k, :k]`` (s.p.d.) -> its lower Cholesky factor, in place; False if a pivot is
-    not positive."""
-    for j in range(k):
-        d = A[j, j]
-        for p in range(j):
-            d -= A[j, p] * A[j, p]
-        if not d > 0.0:
-            return False
-        d = np.sqrt(d)
-        A[j, j] = d
-        for i in range(j + 1, k):
-            s = A[i, j]
-            for p in range(j):
-                s -= A[i, p] * A[j, p]
-            A[i, j] = s / d
-    return True
-
-
-@njit(internal=True)
-def _chol_solve(L, b, k):
-    """``b[:k] <- (L L^T)^-1 b[:k]`` for the factor of :func:`_chol`."""
-    for i in range(k):
-        s = b[i]
-        for p in range(i):
-            s -= L[i, p] * b[p]
-        b[i] = s / L[i, i]
-    for i in range(k - 1, -1, -1):
-        s = b[i]
-        for p in range(i + 1, k):
-            s -= L[p, i] * b[p]
-        b[i] = s / L[i, i]
 
 
 @njit
@@ -358,13 +324,13 @@ def _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau):
     for i in range(n):
         for j in range(n):
             L[i, j] = Cm[i, j]
-    ok = _chol(L, n)
+    ok = cholesky_factor(L, n)
     if ok:
         for k in range(m):  # rows of J M^-1
             z = S[S_Z + k]
             for j in range(n):
                 z[j] = S[S_J + k, j]
-            _chol_solve(L, z, n)
+            cholesky_substitute(L, z, n)
         A, E = S[S_A:S_A + 6], S[S_EIG:S_EIG + 6]
         for r in range(m):
             for c in range(m):
@@ -384,12 +350,12 @@ def _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau):
         S[S_STAT, 1] = lam2
         for r in range(m):
             A[r, r] += lam2
-        ok = _chol(A, m)
+        ok = cholesky_factor(A, m)
     if not ok:  # M or the task inertia not positive definite: no torque exists
         for j in range(n):
             tau[j] = np.nan
         return
-    _chol_solve(S[S_A:S_A + 6], f, m)  # Lambda (a - Jdot qd)
+    cholesky_substitute(S[S_A:S_A + 6], f, m)  # Lambda (a - Jdot qd)
     z0 = S[S_ZERO]
     for j in range(n):
         z0[j] = 0.0
@@ -415,7 +381,7 @@ def _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau):
             for j in range(n):
                 acc += S[S_J + k, j] * a0[j]
             w[k] = acc
-        _chol_solve(S[S_A:S_A + 6], w, m)  # Lambda J a0
+        cholesky_substitute(S[S_A:S_A + 6], w, m)  # Lambda J a0
         for i in range(n):
             acc = 0.0
             for j in range(n):

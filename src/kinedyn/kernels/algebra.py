@@ -259,10 +259,9 @@ def put12(W, i, c, x):
 # --- small dense linear algebra --------------------------------------------------------
 
 @kernel(fastmath=False, internal=True)  # as the numerical IK that solves with it, no FMA contraction
-def cholesky_solve(A, b, k):
-    """Solve ``A x = b`` in place for s.p.d. ``A[:k, :k]``: ``b[:k]`` becomes ``x``, the
-    lower triangle of ``A[:k, :k]`` its Cholesky factor. False (``b`` unsolved) if a pivot
-    is not positive."""
+def cholesky_factor(A, k):
+    """``A[:k, :k]`` (s.p.d.) -> its lower Cholesky factor, in its lower triangle; False if
+    a pivot is not positive."""
     for j in range(k):
         d = A[j, j]
         for p in range(j):
@@ -276,14 +275,30 @@ def cholesky_solve(A, b, k):
             for p in range(j):
                 s -= A[i, p] * A[j, p]
             A[i, j] = s / d
+    return True
+
+
+@kernel(fastmath=False, internal=True)
+def cholesky_substitute(L, b, k):
+    """``b[:k] <- (L L^T)^-1 b[:k]`` for the factor ``L[:k, :k]`` of :func:`cholesky_factor`."""
     for i in range(k):  # L z = b
         s = b[i]
         for p in range(i):
-            s -= A[i, p] * b[p]
-        b[i] = s / A[i, i]
+            s -= L[i, p] * b[p]
+        b[i] = s / L[i, i]
     for i in range(k - 1, -1, -1):  # L^T x = z
         s = b[i]
         for p in range(i + 1, k):
-            s -= A[p, i] * b[p]
-        b[i] = s / A[i, i]
+            s -= L[p, i] * b[p]
+        b[i] = s / L[i, i]
+
+
+@kernel(fastmath=False, internal=True)
+def cholesky_solve(A, b, k):
+    """Solve ``A x = b`` in place for s.p.d. ``A[:k, :k]``: ``b[:k]`` becomes ``x``, the
+    lower triangle of ``A[:k, :k]`` its Cholesky factor. False (``b`` unsolved) if a pivot
+    is not positive."""
+    if not cholesky_factor(A, k):
+        return False
+    cholesky_substitute(A, b, k)
     return True
