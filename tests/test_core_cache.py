@@ -217,8 +217,8 @@ def test_batches_from_several_threads_at_once(parent_used_the_pool):
 
 # --- compilation on a budget: one compiler per function, warm-up, the first-compile line --
 
-_COUNT = textwrap.dedent("""
-    import sys, time
+# A child's prologue: the qualified names of the functions numba compiles, into ``names``.
+_LISTEN = """
     from numba.core import event
     names = []
     class Count(event.Listener):
@@ -227,6 +227,10 @@ _COUNT = textwrap.dedent("""
         def on_end(self, ev):
             pass
     event.register("numba:compile", Count())
+"""
+
+_COUNT = textwrap.dedent(_LISTEN + """
+    import sys, time
     while time.time() < float(sys.argv[1]):   # both processes start compiling together
         time.sleep(0.01)
     import kinedyn as kd
@@ -321,15 +325,7 @@ def test_generated_wrappers_show_their_source_and_traceback_lines():
     assert wrapper and all(f.line for f in wrapper)
 
 
-_BATCHED = textwrap.dedent("""
-    from numba.core import event
-    names = []
-    class Count(event.Listener):
-        def on_start(self, ev):
-            names.append(ev.data["dispatcher"].py_func.__qualname__)
-        def on_end(self, ev):
-            pass
-    event.register("numba:compile", Count())
+_BATCHED = textwrap.dedent(_LISTEN + """
     import numpy as np, kinedyn as kd
     from kinedyn.control import _codegen
     r = kd.models.load("planar2r")
