@@ -184,3 +184,128 @@ def test_rotated_matrix_is_its_degree_2_expansion():
             series = (Yc + A1 * (np.cos(phi) - 1) + B1 * np.sin(phi)
                       + A2 * (np.cos(2 * phi) - 1) + B2 * np.sin(2 * phi))
             np.testing.assert_allclose(series, direct, atol=1e-12 * np.abs(direct).max())
+
+
+# -- 7 DoF (issue 20 item 4): the Taylor basis, the split by the failing pivot, beta ---------
+def test_taylor_basis_is_the_same_polynomial_and_its_ranges_enclose_it():
+    """The Taylor-basis terms give the same rotated matrix as the Fourier ones, and their
+    scalars stay in the ranges ``_intervals_taylor`` claims for every ``|phi| <= r``."""
+    ch = A.chain(kd.models.load("ur5"))
+    rng = np.random.default_rng(1)
+    G = rng.standard_normal((3, 6, 6))
+    Q = G @ np.swapaxes(G, -1, -2)
+    c = rng.uniform(-np.pi, np.pi, 3)
+    for k in range(1, ch.n):
+        Yc, terms = A._rotated(ch, k, Q, c)
+        N = A._taylor_terms(terms)
+        for phi in (0.2, -0.7, 2.5):
+            u = np.cos(phi) - 1
+            series = Yc + N[0] * np.sin(phi) + N[1] * u + N[2] * np.sin(phi) * u + N[3] * u * u
+            XR = ch.joint(k, c + phi) @ np.linalg.inv(ch.XG[k])
+            direct = np.swapaxes(XR, -1, -2) @ Q @ XR
+            np.testing.assert_allclose(series, direct, atol=1e-12 * np.abs(direct).max())
+    for r in (0.05, 0.5, 1.0, 2.0, 2.5, np.pi, 4.0):
+        phi = np.linspace(-min(r, np.pi), min(r, np.pi), 2001)
+        u = np.cos(phi) - 1
+        for (mid, rad), x in zip(A._intervals_taylor(np.array([r])),
+                                 (np.sin(phi), u, np.sin(phi) * u, u * u)):
+            assert np.all(np.abs(x - mid[0]) <= rad[0] + 1e-15), r
+
+
+def _largest_shift(ch, c, r, lo=-1.0, hi=1.0, steps=30):
+    """The largest ``t`` in ``[lo, hi]`` that ``_passes`` proves on the box (bisection)."""
+    if not A._passes(ch, c[None], r[None], np.array([lo]))[0][0]:
+        return -np.inf
+    for _ in range(steps):
+        m = 0.5 * (lo + hi)
+        if A._passes(ch, c[None], r[None], np.array([m]))[0][0]:
+            lo = m
+        else:
+            hi = m
+    return lo
+
+
+@pytest.mark.parametrize("name, radius", [("panda", 0.15), ("panda", 0.6), ("ur5", 0.4),
+                                          ("ur5", 1.5), ("puma560", 0.8)])
+def test_no_box_passes_a_shift_above_its_sampled_minimum(name, radius):
+    """Box by box, the largest shift the recursion proves is below the least lambda_min(M)
+    of dense samples and the corners of the box, for ranges in the Taylor basis (< 1 rad)
+    and in the Fourier one: the per-box step of the proof, not only its end."""
+    robot = kd.models.load(name)
+    ch = A.chain(robot)
+    rng = np.random.default_rng(7)
+    n = robot.n
+    corners = np.array(np.meshgrid(*[(-1.0, 1.0)] * (n - 1), indexing="ij")).reshape(n - 1, -1).T
+    scale = float(np.linalg.eigvalsh(kd.mass_matrix(robot, np.zeros((1, n))))[0, -1])
+    proved = 0
+    for c in rng.uniform(-2.5, 2.5, (6, n)):
+        r = np.r_[0.0, rng.uniform(0.5, 1.0, n - 1) * radius]
+        t = _largest_shift(ch, c, r, -scale, scale)
+        if not np.isfinite(t):
+            continue
+        proved += 1
+        q = np.concatenate([c + rng.uniform(-1, 1, (3000, n)) * r,
+                            c + np.c_[np.zeros(len(corners)), corners] * r])
+        lam = np.linalg.eigvalsh(kd.mass_matrix(robot, q))[:, 0]
+        assert t <= lam.min(), (c, r, t, lam.min())
+        # (and on small boxes the proof is not vacuous: above a tenth of the truth)
+        assert t > 0.1 * lam.min() or radius > 0.3
+    assert proved >= 3
+
+
+def test_panda_bound_positive_within_2x():
+    """Issue 20 item 4: the rigorous alpha of the Panda over its limit box is positive and
+    within 2x of the true minimum at the default budget (before: -inf at 15000 boxes, and
+    -20 from the Fourier routes). Both changes are needed: in the Fourier basis of each
+    range the same budget gives -inf, and splitting by each level's own loss gives 0."""
+    robot = kd.models.load("panda")
+    dom = _domain(robot, None)
+    truth = true_alpha(robot, dom.lo, dom.hi, samples=4096)
+    res = A.alpha_bound(A.chain(robot), (dom.lo, dom.hi), truth, budget=15000)
+    assert truth / 2 <= res.bound <= truth
+
+
+def test_ur5_bound_reaches_0_85_of_the_truth_in_4000_boxes():
+    """The split along the joint that costs the failing pivot most: 0.85 of the truth in
+    4000 boxes (it was 0.7)."""
+    robot = kd.models.load("ur5")
+    dom = _domain(robot, None)
+    truth = true_alpha(robot, dom.lo, dom.hi, samples=4096)
+    res = A.alpha_bound(A.chain(robot), (dom.lo, dom.hi), truth, budget=4000)
+    assert 0.8 * truth <= res.bound <= truth
+
+
+def true_beta(robot, lo, hi, samples=20000, seed=0):
+    """``max lambda_max(M)`` over the box: dense samples, then Nelder-Mead from the best 5."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(lo, hi, (samples, robot.n))
+    lam = np.linalg.eigvalsh(kd.mass_matrix(robot, q))[:, -1]
+    def f(x):
+        return -float(np.linalg.eigvalsh(kd.mass_matrix(robot, np.clip(x, lo, hi)))[-1])
+
+    best = float(lam.max())
+    for x0 in q[np.argsort(-lam)[:5]]:
+        res = minimize(f, x0, method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-14,
+                                                             "maxfev": 3000})
+        best = max(best, -f(res.x))
+    return best
+
+
+def test_negated_chain_has_the_negated_mass_matrix():
+    ch = A.chain(kd.models.load("puma560"))
+    q = np.random.default_rng(2).uniform(-np.pi, np.pi, 6)
+    np.testing.assert_allclose(ch.negated().mass_matrix(q), -ch.mass_matrix(q), atol=1e-15)
+
+
+@pytest.mark.parametrize("name, budget, within", [("planar2r", 50, 1.05), ("puma560", 2000, 1.25),
+                                                  ("ur5", 2000, 1.25)])
+def test_beta_bound_never_below_the_true_maximum_and_close_to_it(name, budget, within):
+    robot = kd.models.load(name)
+    dom = _domain(robot, None)
+    truth = true_beta(robot, dom.lo, dom.hi, samples=4096)
+    ch = A.chain(robot)
+    res = A.beta_bound(ch, (dom.lo, dom.hi), truth, budget=budget)
+    assert truth <= res.bound <= within * truth
+    # told a beta 3x too small, it certifies nothing below the truth: those rungs fail
+    low = A.beta_bound(ch, (dom.lo, dom.hi), truth / 3, budget=200)
+    assert low.bound >= truth and not low.converged

@@ -1,4 +1,5 @@
-"""A rigorous lower bound of ``alpha = min_q lambda_min(M(q))`` by the articulated-body recursion.
+"""Rigorous bounds of ``alpha = min_q lambda_min(M(q))`` (and ``beta = max_q lambda_max``) by the
+articulated-body recursion.
 
 Why the other route struggles on a 6- or 7-DoF arm: ``lambda_min(M)`` of a real arm is about
 1e-3 of ``lambda_max(M)`` (the wrist against the shoulder), so any additive bound of the
@@ -29,11 +30,19 @@ by ``theta``, is a trigonometric polynomial of degree 2 in ``theta`` (five sampl
 coefficients exactly): on ``theta = c + phi``, ``|phi| <= r``, it is ``Y(c) + A1 (cos phi -
 1) + B1 sin phi + A2 (cos 2 phi - 1) + B2 sin 2 phi``, and ``s N >= mid N - rad |N|`` for a
 scalar ``s`` in ``[mid - rad, mid + rad]`` (``|N|`` the matrix absolute value) bounds each
-term below. So every ``delta_k > 0`` on the box proves ``M(q) > t I`` on the whole box.
+term below. On a short range (``r < 1``) the same polynomial is written in the Taylor basis
+``sin phi``, ``cos phi - 1``, ``sin phi (cos phi - 1)``, ``(cos phi - 1)^2`` (coefficients
+``B1 + 2 B2``, ``A1 + 4 A2``, ``2 B2``, ``2 A2``): an identity, so the bound holds as well,
+and the first-order term is then the derivative itself, where the Fourier terms ``sin phi``
+and ``sin 2 phi``, bounded apart, cancel nowhere. So every ``delta_k > 0`` on the box proves
+``M(q) > t I`` on the whole box.
 
-Branch and bound splits the boxes that fail; each box's value is the largest ``t`` of a
-bisection that passes (any passing ``t`` is a proof on that box); the bound is the least
-value over the boxes. Round-off is covered by a relative margin of ``1e-12`` (100 times
+Branch and bound splits the boxes that fail, along the joint whose range costs the pivot
+that failed most (to first order, through the chain); each box's value is the largest ``t``
+of a ladder of fractions of the estimate that passes (any passing ``t`` is a proof on that
+box); the bound is the least value over the boxes. The upper bound of ``lambda_max`` is the
+mirror image: ``t I - M(q)`` is the mass matrix of the chain with its inertias negated, with
+the armature ``-t`` (:func:`beta_bound`). Round-off is covered by a relative margin of ``1e-12`` (100 times
 the worst accumulated error of these few 6 x 6 products, eigendecompositions and 5-point
 transforms): each ``L`` is lowered by ``1e-12`` times the sum of the Frobenius norms of the
 matrices it is made of (times the 6 x 6 identity), and each pivot must exceed ``1e-12 (|S|^T
@@ -50,12 +59,12 @@ import numpy as np
 
 from kinedyn.errors import ModelError
 
-__all__ = ["AlphaBound", "Chain", "alpha_bound", "chain"]
+__all__ = ["AlphaBound", "Chain", "alpha_bound", "beta_bound", "chain"]
 
 _MARGIN = 1e-12   # relative round-off margin of every Loewner bound and pivot (see above)
-_BISECT = 12      # bisection steps of a box's t (resolution 2^-12 of the bracket)
 _REG = 1e-6       # G's floor, relative to its largest eigenvalue (any G > 0 is valid)
 _FIVE = 2 * np.pi * np.arange(5) / 5
+_TAYLOR = 1.0     # [rad] joint ranges below it are bounded in the Taylor basis (_passes)
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -121,6 +130,10 @@ class Chain:
                                                 _rotation(a, _FIVE)]
                                                for a, p in zip(self.axis, self.point)])
         return self.__dict__["_five"]
+
+    def negated(self) -> Chain:
+        """The same chain with every inertia negated (its mass matrix is ``-M``)."""
+        return Chain(self.XG, self.axis, self.point, self.S, -self.I)
 
     def joint(self, k: int, theta: np.ndarray) -> np.ndarray:
         """``X_k(theta)`` ``(..., 6, 6)``: motion from link ``k - 1``'s frame to link ``k``'s."""
@@ -198,6 +211,26 @@ def _intervals(r: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
     return [(lo1 / 2, -lo1 / 2), (0 * r, s1), (lo2 / 2, -lo2 / 2), (0 * r, s2)]
 
 
+def _intervals_taylor(r: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(mid, rad)`` of ``sin phi``, ``cos phi - 1``, ``sin phi (cos phi - 1)``, ``(cos phi -
+    1)^2`` over ``|phi| <= r`` ``(B,)`` (``|sin phi| (1 - cos phi)`` grows up to ``2 pi / 3``,
+    its largest value on the turn)."""
+    u = 1.0 - np.cos(np.minimum(r, np.pi))
+    s = np.sin(np.minimum(r, np.pi / 2))
+    r3 = np.minimum(r, 2 * np.pi / 3)
+    w = np.sin(r3) * (1.0 - np.cos(r3))
+    return [(0 * r, s), (-u / 2, u / 2), (0 * r, w), (u * u / 2, u * u / 2)]
+
+
+def _taylor_terms(terms):
+    """``[A1, B1, A2, B2]`` → the coefficients of ``sin phi``, ``cos phi - 1``, ``sin phi (cos
+    phi - 1)``, ``(cos phi - 1)^2``: ``B1 + 2 B2``, ``A1 + 4 A2``, ``2 B2``, ``2 A2`` (``sin 2
+    phi = 2 sin phi + 2 sin phi (cos phi - 1)``, ``cos 2 phi - 1 = 4 (cos phi - 1) + 2 (cos
+    phi - 1)^2``)."""
+    A1, B1, A2, B2 = terms
+    return [B1 + 2 * B2, A1 + 4 * A2, 2 * B2, 2 * A2]
+
+
 def _sym(A):
     return 0.5 * (A + np.swapaxes(A, -1, -2))
 
@@ -233,8 +266,8 @@ def _rotated(ch: Chain, k: int, Q: np.ndarray, c: np.ndarray):
 def _passes(ch: Chain, centers: np.ndarray, radii: np.ndarray, t: np.ndarray):
     """For boxes ``centers +- radii`` ``(B, n)`` and shifts ``t`` ``(B,)``: True where the
     recursion proves ``M(q) > t I`` on the whole box; the level (joint index) that failed
-    (-1 where none did); and ``(B, n)`` what each joint's range cost (its relative loss,
-    the measure of which joint to split)."""
+    (-1 where none did); and ``(B, n)`` what each joint's range cost the pivot that failed,
+    to first order [kg m^2] (the measure of which joint to split; 0 where none failed)."""
     B, n = centers.shape
     L = np.broadcast_to(ch.I[n - 1], (B, 6, 6)).copy()
     Lc = L.copy()   # the same recursion at the box centre (exact): the scale of the losses
@@ -242,6 +275,9 @@ def _passes(ch: Chain, centers: np.ndarray, radii: np.ndarray, t: np.ndarray):
     ok = np.ones(B, bool)
     failed = np.full(B, -1)
     cost = np.zeros((B, n))
+    # per level k: the loss its range adds below L (before XG), and the first-order maps
+    # that carry a pivot's vector up to it (the shorting's projection, the centre's turn)
+    loss, proj, turn = {}, {}, {}
     for k in range(n - 1, -1, -1):
         S = ch.S[k]
         d = L @ S @ S - t
@@ -251,7 +287,9 @@ def _passes(ch: Chain, centers: np.ndarray, radii: np.ndarray, t: np.ndarray):
         ok &= ~bad
         if k == 0 or not ok.any():
             break
-        Q, size = _shorted(L, S, np.where(ok, d, 1.0))
+        dd = np.where(ok, d, 1.0)
+        proj[k] = eye - S[:, None] * (L @ S / dd[:, None])[:, None, :]
+        Q, size = _shorted(L, S, dd)
         Q -= (_MARGIN * size)[:, None, None] * eye
         dc = Lc @ S @ S - t
         Qc, _ = _shorted(Lc, S, np.where(dc > 0, dc, 1.0))
@@ -269,32 +307,64 @@ def _passes(ch: Chain, centers: np.ndarray, radii: np.ndarray, t: np.ndarray):
         # (Gh Gi = T is I only to round-off times cond(G), up to 1e6: Gh |Gi N Gi| Gh bounds
         # T N T^T, so the difference N - T N T^T, computed, joins the loss)
         T = Gh @ Gi
-        for (mid, rad), N in zip(_intervals(radii[:, k]), terms):
+        # On a short range sin phi and sin 2 phi move together (as 1 : 2): bounded apart,
+        # each costs its whole |N| and the two cancel nowhere. In the Taylor basis the first
+        # term is the derivative B1 + 2 B2 and the others are of order r^2 and r^3, so a
+        # range of r costs r |B1 + 2 B2|, not r |B1| + 2 r |B2| (ur5 and panda: boxes 1.1 to
+        # 3 times wider pass). Past _TAYLOR the Fourier basis is the tighter one.
+        tay = radii[:, k] < _TAYLOR
+        new_terms = _taylor_terms(terms)
+        size = size + 4 * sum(_fro(N) for N in terms)   # (the round-off of recombining them)
+        lost = np.zeros((B, 6, 6))
+        for (mid, rad), (tm, tr), N, Nt in zip(_intervals(radii[:, k]),
+                                                _intervals_taylor(radii[:, k]), terms,
+                                                new_terms):
+            N = np.where(tay[:, None, None], Nt, N)
+            mid, rad = np.where(tay, tm, mid), np.where(tay, tr, rad)
             w, V = np.linalg.eigh(_sym(Gi @ N @ Gi))
             absN = Gh @ ((V * np.abs(w)[..., None, :]) @ np.swapaxes(V, -1, -2)) @ Gh
             skew = _fro(N - T @ N @ np.swapaxes(T, -1, -2))
-            low = low + mid[:, None, None] * N - rad[:, None, None] * (absN + skew[:, None,
-                                                                                  None] * eye)
+            part = rad[:, None, None] * (absN + skew[:, None, None] * eye) - mid[:, None,
+                                                                                None] * N
+            low = low - part
+            lost += part
             size = size + _fro(N) + _fro(absN) + skew
-            cost[:, k] += (np.abs(mid) + rad) * np.abs(w).max(-1)
+        loss[k] = lost
+        R = _rotation(ch.axis[k], c)
+        turn[k] = _motion(R, ch.point[k] - R @ ch.point[k])
         XG = ch.XG[k]
         L = ch.I[k - 1] + XG.T @ low @ XG
         L -= (_MARGIN * (_fro(ch.I[k - 1]) + np.linalg.norm(XG, 2) ** 2 * size))[:, None,
                                                                                  None] * eye
         L = _sym(L)
         Lc = _sym(ch.I[k - 1] + XG.T @ Yc @ XG)
+    # The pivot d_f = S_f^T L_f S_f that failed reads a loss D added at level k > f as
+    # a^T D a, with a carried up the chain: a = XG_k v, and v^T Q v for Q the shorted L is
+    # (Pi v)^T L (Pi v) to first order (Pi = I - S S^T L / d), so v = Pi_k X_R(c_k) a on the
+    # next level. The joint whose range costs the failing pivot most is the one to halve
+    # (a loss measured against each level's own matrix instead keeps halving the shoulder
+    # of the panda, whose wrist pivots fail)
+    v = np.zeros((B, 6))
+    for k in range(n):
+        if k in loss:
+            a = v @ ch.XG[k].T
+            cost[:, k] = np.einsum("bi,bij,bj->b", a, loss[k], a)
+            v = (proj[k] @ (turn[k] @ a[:, :, None]))[:, :, 0]
+        v[failed == k] = ch.S[k]
     return ok, failed, cost
 
 
 @dataclass(frozen=True)
 class AlphaBound:
-    """The outcome of :func:`alpha_bound`: ``bound <= min_box lambda_min(M(q))``.
+    """The outcome of :func:`alpha_bound` (``bound <= min_box lambda_min(M(q))``) or of
+    :func:`beta_bound` (``bound >= max_box lambda_max(M(q))``).
 
     Attributes:
-        bound: the rigorous lower bound [kg m^2] (``-inf`` when no box passed any shift).
-        boxes: boxes evaluated (each by a bisection of ``_BISECT`` shifts).
-        converged: True when every box reached ``(1 - rtol) alpha_est`` (else the budget
-            ran out first).
+        bound: the rigorous bound [kg m^2] (``-inf`` for alpha, ``inf`` for beta, when no
+            box passed any rung of the ladder).
+        boxes: boxes evaluated (each at the rungs above its parent's value).
+        converged: True when every box reached the top rung (alpha: ``0.95 alpha_est``;
+            beta: ``1.05 beta_est``), else the budget ran out first.
     """
 
     bound: float
@@ -308,24 +378,24 @@ class AlphaBound:
 _LADDER = (0.0, 0.5, 0.7, 0.85, 0.95)
 
 
-def _box_values(ch, centers, radii, top, start=None):
-    """The largest shift ``f top`` of ``_LADDER`` that passes on each box (``-inf`` where
+def _box_values(ch, centers, radii, rungs, start=None):
+    """The largest shift of ``rungs`` (increasing) that passes on each box (``-inf`` where
     none does; the rungs at or below ``start`` ``(B,)``, a parent's value, are not tried
     again: the box lies in the parent), and the joint to split: the one whose range cost
-    most in the pivots below the level that failed at the next rung."""
+    the pivot that failed at the next rung most."""
     B, n = centers.shape
     good = np.full(B, -np.inf) if start is None else np.asarray(start, dtype=float).copy()
     live = np.ones(B, bool)
     fail_at = np.zeros(B, int)
     cost = np.zeros((B, n))
-    for f in _LADDER:
+    for t in rungs:
         if not live.any():
             break
-        idx = np.flatnonzero(live & (good < f * top))
+        idx = np.flatnonzero(live & (good < t))
         if not len(idx):
             continue
-        ok, failed, cst = _passes(ch, centers[idx], radii[idx], np.full(len(idx), f * top))
-        good[idx[ok]] = f * top
+        ok, failed, cst = _passes(ch, centers[idx], radii[idx], np.full(len(idx), t))
+        good[idx[ok]] = t
         down = idx[~ok]
         fail_at[down] = failed[~ok]
         cost[down] = cst[~ok]
@@ -335,28 +405,17 @@ def _box_values(ch, centers, radii, top, start=None):
     return good, np.argmax(weight, axis=1)
 
 
-def alpha_bound(ch: Chain, box: tuple[np.ndarray, np.ndarray], alpha_est: float, *,
-                budget: int = 4000) -> AlphaBound:
-    """A rigorous lower bound of ``min lambda_min(M(q))`` over ``lo <= q <= hi``.
-
-    Args:
-        ch: the :class:`Chain` (see :func:`chain`).
-        box: ``(lo, hi)`` each ``(n,)`` [rad]; a range of a whole turn or more is the turn.
-        alpha_est: a sampled value of ``lambda_min(M)`` in the box [kg m^2], > 0: the shifts
-            tried are fractions of it (``_LADDER``).
-        budget: the largest number of boxes to evaluate.
-
-    The boxes below the goal are split, the goal climbing the ladder from ``alpha_est / 2``
-    once every box has reached it; the bound is the least value of the boxes at the end.
-    """
+def _shift_bound(ch: Chain, box, rungs, goals, budget: int) -> AlphaBound:
+    """The least over boxes of the largest rung ``t`` proved (``M(q) > t I`` on the box):
+    boxes below the first of ``goals`` are split, the worst first, the goal climbing once
+    every box has reached it, until the budget runs out."""
     lo, hi = (np.asarray(b, dtype=float) for b in box)
     span = np.minimum(hi - lo, 2 * np.pi)
     centers = np.where(hi - lo >= 2 * np.pi, 0.0, (lo + hi) / 2)[None].copy()
     radii = (span / 2)[None].copy()
     radii[:, 0] = 0.0  # (M does not depend on q_1)
-    top = float(alpha_est)
-    goals = [f * top for f in _LADDER if f >= 0.5]
-    vals, split = _box_values(ch, centers, radii, top)
+    goals = list(goals)
+    vals, split = _box_values(ch, centers, radii, rungs)
     total = 1
     while True:
         while goals and np.all(vals >= goals[0]):
@@ -378,10 +437,55 @@ def alpha_bound(ch: Chain, box: tuple[np.ndarray, np.ndarray], alpha_est: float,
         a[rows, j] -= half
         b[rows, j] += half
         newc, newr = np.concatenate([a, b]), np.concatenate([r, r])
-        v, sp = _box_values(ch, newc, newr, top, np.concatenate([vals[idx], vals[idx]]))
+        v, sp = _box_values(ch, newc, newr, rungs, np.concatenate([vals[idx], vals[idx]]))
         total += len(newc)
         centers = np.concatenate([centers[rest], newc])
         radii = np.concatenate([radii[rest], newr])
         vals = np.concatenate([vals[rest], v])
         split = np.concatenate([split[rest], sp])
     return AlphaBound(float(vals.min()), total, not goals)
+
+
+def alpha_bound(ch: Chain, box: tuple[np.ndarray, np.ndarray], alpha_est: float, *,
+                budget: int = 4000) -> AlphaBound:
+    """A rigorous lower bound of ``min lambda_min(M(q))`` over ``lo <= q <= hi``.
+
+    Args:
+        ch: the :class:`Chain` (see :func:`chain`).
+        box: ``(lo, hi)`` each ``(n,)`` [rad]; a range of a whole turn or more is the turn.
+        alpha_est: a sampled value of ``lambda_min(M)`` in the box [kg m^2], > 0: the shifts
+            tried are fractions of it (``_LADDER``).
+        budget: the largest number of boxes to evaluate.
+
+    The boxes below the goal are split, the goal climbing the ladder from ``alpha_est / 2``
+    once every box has reached it; the bound is the least value of the boxes at the end.
+    """
+    top = float(alpha_est)
+    return _shift_bound(ch, box, [f * top for f in _LADDER],
+                        [f * top for f in _LADDER if f >= 0.5], budget)
+
+
+# the bounds of beta tried, as multiples of beta_est (the goal climbs down them)
+_BETA_LADDER = (3.0, 2.0, 1.5, 1.2, 1.05)
+
+
+def beta_bound(ch: Chain, box: tuple[np.ndarray, np.ndarray], beta_est: float, *,
+               budget: int = 4000) -> AlphaBound:
+    """A rigorous upper bound of ``max lambda_max(M(q))`` over ``lo <= q <= hi``: the mirror
+    of :func:`alpha_bound`. ``M`` is linear in the inertias, so ``t I - M(q)`` is the mass
+    matrix of the chain with every inertia negated, shifted by ``-t``: the same recursion,
+    the same proof, on :meth:`Chain.negated` with the shift ``-t``.
+
+    Args:
+        ch, box, budget: as for :func:`alpha_bound`.
+        beta_est: a sampled value of ``lambda_max(M)`` in the box [kg m^2], > 0: the bounds
+            tried are multiples of it (``_BETA_LADDER``, from 3 down to 1.05).
+
+    Returns:
+        An :class:`AlphaBound` whose ``bound`` is the upper bound of beta (``inf`` when no
+        box passed any rung).
+    """
+    top = float(beta_est)
+    rungs = [-g * top for g in _BETA_LADDER]
+    res = _shift_bound(ch.negated(), box, rungs, rungs[1:], budget)
+    return AlphaBound(-res.bound, res.boxes, res.converged)
