@@ -31,7 +31,7 @@ except ImportError:  # run as a script from benchmarks/
 
 import kinedyn as kd
 from kinedyn._call import entry
-from kinedyn.compiled import compiled
+from kinedyn.compiled import compiled, workspace
 from kinedyn.dynamics import _derivative_kernels as D
 from kinedyn.dynamics.derivatives import (forward_dynamics_derivatives, gravity_jacobian,
                                           mass_matrix_inverse, rnea_derivatives)
@@ -105,19 +105,20 @@ def overhead_rows() -> list[dict]:
     n = robot.n
     q, qd, qdd = np.random.default_rng(1).normal(size=(3, n))
     T2, T3, M = np.empty((2, n, n)), np.empty((3, n, n)), np.empty((n, n))
-    rnead = entry(D.rnea_derivatives, c.J, c.G, q, qd, qdd, 0, T2)
-    abad = entry(D.forward_derivatives, c.J, c.G, q, qd, qdd, 0, T3)
-    gravd = entry(D.gravity_jacobian, c.J, c.G, q, 0, M)
-    minv = entry(D.mass_inverse, c.J, c.G, q, 0, M)
+    ws = workspace(n)
+    rnead = entry(D.rnea_derivatives_ws, c.J, c.G, q, qd, qdd, 0, T2, ws)
+    abad = entry(D.forward_derivatives_ws, c.J, c.G, q, qd, qdd, 0, T3, ws)
+    gravd = entry(D.gravity_jacobian_ws, c.J, c.G, q, 0, M, ws)
+    minv = entry(D.mass_inverse_ws, c.J, c.G, q, 0, M, ws)
     pairs = (
         ("rnea_derivatives", lambda: rnea_derivatives(robot, q, qd, qdd),
-         lambda: rnead(c.J, c.G, q, qd, qdd, 0, T2)),
+         lambda: rnead(c.J, c.G, q, qd, qdd, 0, T2, ws)),
         ("fd_derivatives", lambda: forward_dynamics_derivatives(robot, q, qd, qdd),
-         lambda: abad(c.J, c.G, q, qd, qdd, 0, T3)),
+         lambda: abad(c.J, c.G, q, qd, qdd, 0, T3, ws)),
         ("gravity_jacobian", lambda: gravity_jacobian(robot, q),
-         lambda: gravd(c.J, c.G, q, 0, M)),
+         lambda: gravd(c.J, c.G, q, 0, M, ws)),
         ("mass_matrix_inverse", lambda: mass_matrix_inverse(robot, q),
-         lambda: minv(c.J, c.G, q, 0, M)),
+         lambda: minv(c.J, c.G, q, 0, M, ws)),
     )
     return [row("panda", f"{algo} bare kernel", "per call", best_us(bare), "kinedyn wrapper",
                 best_us(wrapped)) for algo, wrapped, bare in pairs]

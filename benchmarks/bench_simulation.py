@@ -61,20 +61,31 @@ def _floor(robot, steps: int, generated: bool = False) -> dict:
     line less than RK4's)."""
     import numba
 
-    from kinedyn.compiled import compiled
+    from kinedyn.compiled import compiled, workspace_size
     from kinedyn.dynamics import _kernels
 
-    aba, gravity = _kernels.aba, _kernels.gravity
     if generated:
         from kinedyn.control._codegen import dynamics_kernels
 
         c = compiled(robot)
         gen = dynamics_kernels(c.J, c.G)
-        aba, gravity = gen.aba, gen.gravity
+        gen_aba, gen_gravity = gen.aba, gen.gravity
+
+        @numba.njit
+        def aba(J, G, q, qd, tau, flags, out, ws):
+            return gen_aba(J, G, q, qd, tau, flags, out)
+
+        @numba.njit
+        def gravity(J, G, q, flags, out, ws):
+            return gen_gravity(J, G, q, flags, out)
+    else:
+        aba, gravity = _kernels.aba_ws, _kernels.gravity_ws
+    nws = workspace_size(robot.n)
 
     @numba.njit
     def rk4(J, G, q, qd, N, h, with_g):
         n = q.shape[0]
+        ws = np.empty(nws)
         k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         qa, va, g, tau = np.empty(n), np.empty(n), np.empty(n), np.zeros(n)
         for _ in range(N):
@@ -85,11 +96,11 @@ def _floor(robot, steps: int, generated: bool = False) -> dict:
                     qa[i] = q[i] + c * h * qd[i]
                     va[i] = qd[i] + c * h * kp[i] if s > 0 else qd[i]
                 if with_g:
-                    gravity(J, G, qa, 0, g)
+                    gravity(J, G, qa, 0, g, ws)
                     for i in range(n):
                         tau[i] = g[i]
                 aba(J, G, qa, va, tau, 0, k1 if s == 0 else (k2 if s == 1 else
-                                                             (k3 if s == 2 else k4)))
+                                                             (k3 if s == 2 else k4)), ws)
             for i in range(n):
                 q[i] += h * qd[i]
                 qd[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinedyn.compiled import C_INERTIA, compiled
+from kinedyn.compiled import C_INERTIA, compiled, workspace
 from kinedyn.dynamics import _kernels as K
 
 
@@ -41,9 +41,10 @@ def regressor_oracle(robot, q, qd, qdd):
     n = robot.n
     Y = np.empty((fq.shape[0], n, 10 * n))
     col = np.empty(n)
+    ws = workspace(n)
     for j, J, G in _unit_models(robot):
         for k in range(fq.shape[0]):
-            assert K.rnea(J, G, fq[k], fqd[k], fqdd[k], 0, col) == 0
+            assert K.rnea_ws(J, G, fq[k], fqd[k], fqdd[k], 0, col, ws) == 0
             Y[k, :, j] = col
     return Y.reshape(batch + (n, 10 * n))
 
@@ -53,9 +54,10 @@ def kinetic_energy_regressor_oracle(robot, q, qd):
     batch, (fq, fqd) = _flat(robot, q, qd)
     y = np.empty((fq.shape[0], 10 * robot.n))
     out = np.empty(1)
+    ws = workspace(robot.n)
     for j, J, G in _unit_models(robot):
         for k in range(fq.shape[0]):
-            assert K.kinetic(J, G, fq[k], fqd[k], 0, out) == 0
+            assert K.kinetic_ws(J, G, fq[k], fqd[k], 0, out, ws) == 0
             y[k, j] = out[0]
     return y.reshape(batch + (10 * robot.n,))
 
@@ -65,8 +67,9 @@ def potential_energy_regressor_oracle(robot, q):
     batch, (fq,) = _flat(robot, q)
     y = np.empty((fq.shape[0], 10 * robot.n))
     out = np.empty(1)
+    ws = workspace(robot.n)
     for j, J, G in _unit_models(robot):
         for k in range(fq.shape[0]):
-            assert K.potential(J, G, fq[k], 0, out) == 0
+            assert K.potential_ws(J, G, fq[k], 0, out, ws) == 0
             y[k, j] = out[0]
     return y.reshape(batch + (10 * robot.n,))

@@ -171,13 +171,13 @@ def test_entry_point_fallback(monkeypatch, rng):
 
     from kinedyn.dynamics import _kernels as K
 
-    fake = NoOverloads(K.rnea)
+    fake = NoOverloads(K.rnea_ws)
     c = _call.packed(ROBOT)
     q = rng.uniform(-1, 1, N)
-    out = np.empty(N)
-    fn = _call.entry(fake, c.J, c.G, q, q, q, 0, out)
+    out, ws = np.empty(N), c.work
+    fn = _call.entry(fake, c.J, c.G, q, q, q, 0, out, ws)
     assert fn is fake
-    assert fn(c.J, c.G, q, q, q, 0, out) == 0
+    assert fn(c.J, c.G, q, q, q, 0, out, ws) == 0
     np.testing.assert_array_equal(out, kd.rnea(ROBOT, q, q, q))
 
 

@@ -130,23 +130,23 @@ def test_generated_kernels_equal_the_layers(name, rng):
             q, qd, tau = rng.uniform(-2, 2, (3, n))
             a, b = np.empty(n), np.empty(n)
             assert gen.aba(c.J, c.G, q, qd, tau, flags, a) == 0
-            DK.aba(c.J, c.G, q, qd, tau, flags, b)
+            DK.aba_ws(c.J, c.G, q, qd, tau, flags, b, c.work)
             _close(a, b, f"aba flags={flags}", 1e-11)
             if flags:
                 continue
             assert gen.gravity(c.J, c.G, q, 0, a) == 0
-            DK.gravity(c.J, c.G, q, 0, b)
+            DK.gravity_ws(c.J, c.G, q, 0, b, c.work)
             _close(a, b, "gravity")
             assert gen.rnea(c.J, c.G, q, qd, tau, 0, a) == 0
-            DK.rnea(c.J, c.G, q, qd, tau, 0, b)
+            DK.rnea_ws(c.J, c.G, q, qd, tau, 0, b, c.work)
             _close(a, b, "rnea")
             for kflags in (0, DK.ARMATURE):
                 e, f = np.empty(1), np.empty(1)
                 gen.kinetic(c.J, c.G, q, qd, kflags, e)
-                DK.kinetic(c.J, c.G, q, qd, kflags, f)
+                DK.kinetic_ws(c.J, c.G, q, qd, kflags, f, c.work)
                 _close(e, f, "kinetic")
             gen.potential(c.J, c.G, q, 0, e)
-            DK.potential(c.J, c.G, q, 0, f)
+            DK.potential_ws(c.J, c.G, q, 0, f, c.work)
             _close(e, f, "potential")
 
 
@@ -212,7 +212,7 @@ def test_generated_aba_reports_what_the_layers_does():
     gen = _codegen.dynamics_kernels(c.J, c.G)
     out = np.empty(2)
     args = (np.zeros(2), np.zeros(2), np.zeros(2), 0, out)
-    assert gen.aba(c.J, c.G, *args) == DK.aba(c.J, c.G, *args) == 2
+    assert gen.aba(c.J, c.G, *args) == DK.aba_ws(c.J, c.G, *args, c.work) == 2
     c = compiled(ARM)
     gen = _codegen.dynamics_kernels(c.J, c.G)
     bad = np.array([np.nan, 0.0])
@@ -271,27 +271,37 @@ def test_one_law_loop_equals_the_loop_of_every_law(law, limits, monkeypatch):
     _agree(one, every, tol=1e-12)
 
 
-def _laws_called(fn) -> set:
-    """The control laws (``_law_*`` functions) that a compiled function's code calls."""
-    return {name for name in fn.py_func.__code__.co_names if name.startswith("_law_")}
-
-
-def test_one_law_loop_holds_one_law_and_falls_back_without_a_cache(monkeypatch):
+def test_one_law_loop_compiles_one_law_and_falls_back_without_a_cache(monkeypatch):
+    """An instance of the loop for one law has the other laws and the hard stops pruned at
+    compile time: handed another law's controller it applies no torque but the
+    feed-forward, and handed the hard stops it does not stop the joints."""
     from kinedyn.control import _kernels as CK
+    from kinedyn.control import _plugs
     from kinedyn.errors import KinedynError
 
     loop = _codegen.law_kernel(CK.PD_GRAVITY, False)
     mod = sys.modules[loop.py_func.__module__]
-    assert mod is not CK
-    # its control calls one law (the loop of every law calls them all) ...
-    assert _laws_called(mod.control) == {"_law_pd"}
-    assert _laws_called(CK.control) == {"_law_pd", "_law_computed_torque", "_law_pd_plus",
-                                        "_law_slotine_li", "_law_cartesian_pd",
-                                        "_law_operational_space"}
-    # ... and its hard stops do nothing: they touch none of their arguments
-    assert mod._clamp.py_func(*[None] * 11) is None
-    with pytest.raises(AttributeError):  # the loop of every law's reads them
-        CK._clamp.py_func(*[None] * 11)
+    assert mod is not CK and (mod.LAW, mod.CLAMP) == (CK.PD_GRAVITY, False)
+    assert (CK.LAW, CK.CLAMP) == (_plugs.ANY_LAW, True)
+    t = np.linspace(0.0, 0.5, 11)
+    ct = LAWS["computed-torque"](ARM, np.array([0.5, -0.4]))
+    kw = dict(method="rk4", substeps=5, tau=[0.3, -0.2], codegen=False)
+    real = simulate(ARM, [0.1, 0.2], [0.0, 0.3], t, ct, **kw)
+    free = simulate(ARM, [0.1, 0.2], [0.0, 0.3], t, None, **kw)
+    monkeypatch.setattr(_codegen, "law_kernel", lambda ctrl, clamp: loop)
+    pruned = simulate(ARM, [0.1, 0.2], [0.0, 0.3], t, ct, **kw)
+    np.testing.assert_array_equal(pruned.q, free.q)
+    assert np.abs(real.q - free.q).max() > 1e-2 and np.isnan(pruned.V).all()
+    arm = ARM.replace(joints=tuple(dataclasses.replace(j, lower=-0.3, upper=0.3)
+                                   for j in ARM.joints))
+    pd = LAWS["pd-gravity"](arm, np.array([0.5, -0.4]))
+    unclamped = simulate(arm, [0.0, 0.0], [2.0, -1.0], t, pd, method="rk4", substeps=5,
+                         joint_limits="clamp", codegen=False)
+    assert np.abs(unclamped.q).max() > 0.31
+    monkeypatch.undo()
+    clamped = simulate(arm, [0.0, 0.0], [2.0, -1.0], t, pd, method="rk4", substeps=5,
+                       joint_limits="clamp", codegen=False)
+    assert np.abs(clamped.q).max() <= 0.3
 
     def no_cache(*args):
         raise KinedynError("kinedyn needs a writable directory")
@@ -356,12 +366,15 @@ def _calls(disp) -> set:
     return set(disp.py_func.__code__.co_names)
 
 
-def test_codegen_drops_reference_counting_only_where_nothing_allocates():
-    """The loop's functions compiled without reference counts (numba's ``_nrt=False``)
-    are exactly those of an allocation-free law without hard stops; those of the plant
-    call the ABA that reuses the law's cos q, sin q. (The machine code of such a step is
-    read in :func:`test_light_codegen_loop_has_no_reference_counts_in_its_machine_code`.)"""
-    from kinedyn.control._kernels import COMPUTED_TORQUE, PD_GRAVITY, PD_PLUS, SLOTINE_LI
+def test_every_instance_of_the_loop_counts_no_references_but_its_entry():
+    """Nothing in the loop allocates (the kernels work in the simulation's workspace), so
+    every function of every instance is compiled without reference counts (numba's
+    ``_nrt=False``) but ``simulate_rows``, which makes the scratch; the generated plugs
+    share the law's cos q, sin q with the plant's ABA. (The machine code of a step is read
+    in :func:`test_light_codegen_loop_has_no_reference_counts_in_its_machine_code`.)"""
+    from kinedyn.control import _kernels as CK
+    from kinedyn.control import _plugs
+    from kinedyn.control._kernels import COMPUTED_TORQUE, PD_GRAVITY, SLOTINE_LI
     from kinedyn.kernels._jit import InternalDispatcher, counts_references
 
     if not counts_references():
@@ -370,37 +383,34 @@ def test_codegen_drops_reference_counting_only_where_nothing_allocates():
     heavy = compiled(ARM.with_payload(1.0))
 
     def module(Jc, Gc, ctrl, clamp):
-        return _codegen.load(_codegen._source(c.J, c.G, 0, Jc, Gc, ctrl, clamp))
+        return _codegen.load(_codegen.source(c.J, c.G, 0, Jc, Gc, ctrl, clamp))
 
-    mod = module(c.J, c.G, PD_GRAVITY, False)
-    light = ("control", "_advance", "_run", "_record", "_deriv", "_kinetic", "_potential",
-             "_clamp")
-    for name in light:
-        fn = getattr(mod, name)
-        assert isinstance(fn, InternalDispatcher) and not _counts_references(fn), name
-    assert _counts_references(mod.simulate_rows)  # the threads' entry: the caller's arrays
-    # the law's gravity leaves cos q, sin q for the plant's ABA at the same q
-    assert "gravity_sharing" in _calls(mod._law_pd) and "gravity" not in _calls(mod._law_pd)
-    for name in ("_advance", "_deriv"):
-        assert "aba_reusing" in _calls(getattr(mod, name))
-        assert "aba" not in _calls(getattr(mod, name)), name
-    # the energies are the plant's: generated for the robot, not the layer's
-    assert mod.kinetic is not DK.kinetic and mod.potential is not DK.potential
-    # a controller's model that is not the plant: its steps are light, its energies
-    # (and the run that records them) stay the layer's, with their reference counts
-    mod = module(heavy.J, heavy.G, PD_GRAVITY, False)
-    assert not _counts_references(mod._advance) and not _counts_references(mod.control)
-    assert _counts_references(mod._run) and _counts_references(mod._record)
-    assert mod.kinetic is DK.kinetic and mod.potential is DK.potential
-    # computed torque runs light on the generated RNEA, sharing its trigonometry too
-    mod = module(c.J, c.G, COMPUTED_TORQUE, False)
-    assert not _counts_references(mod._run) and mod.rnea is not DK.rnea
-    assert "rnea_sharing" in _calls(mod._law_computed_torque)
-    # hard stops (the impulse's CRBA allocates) and the allocating laws: counted everywhere
-    for ctrl, clamp in ((PD_GRAVITY, True), (PD_PLUS, False), (SLOTINE_LI, False)):
-        fns = _defined_here(module(c.J, c.G, ctrl, clamp))
-        assert "_advance" in fns and "control" in fns
-        assert all(_counts_references(fn) for fn in fns.values()), (ctrl, clamp)
+    mods = [CK, sys.modules[_codegen.law_kernel(SLOTINE_LI, True).py_func.__module__],
+            module(c.J, c.G, PD_GRAVITY, False), module(c.J, c.G, SLOTINE_LI, True),
+            module(heavy.J, heavy.G, COMPUTED_TORQUE, True)]
+    for mod in mods:
+        fns = _defined_here(mod)
+        assert {"control", "_advance", "_run", "_clamp", "simulate_rows"} <= set(fns)
+        assert _counts_references(mod.simulate_rows)  # the threads' entry: it allocates
+        for name, fn in fns.items():
+            inlined = fn.targetoptions.get("inline") == "always"  # typed in its callers
+            if name not in ("simulate_rows", "min_eigenvalue") and not inlined:
+                assert not _counts_references(fn), (mod.__name__, name)
+        for name in ("control", "_advance", "_run", "_record", "_deriv", "_lyapunov",
+                     "_clamp", "plant_aba", "model_gravity", "model_rnea", "plant_kinetic"):
+            assert isinstance(getattr(mod, name), InternalDispatcher), (mod.__name__, name)
+    _, _, pdg, _, ct = mods
+    assert "aba_reusing" in _calls(pdg.plant_aba)
+    assert "gravity_sharing" in _calls(pdg.model_gravity)
+    # the energies are the plant's: generated, and the controller's V of the same
+    assert pdg.model_kinetic is pdg.plant_kinetic and "kinetic" in _calls(pdg.plant_kinetic)
+    # a controller's model that is not the plant (a payload): its V is the layer's on its
+    # model; its RNEA is generated for it and still shares cos q, sin q (same joints)
+    assert ct.model_kinetic is _plugs.model_kinetic
+    assert "rnea_sharing" in _calls(ct.model_rnea) and "aba_reusing" in _calls(ct.plant_aba)
+    # the laws without generated dynamics call the layer's
+    sl = mods[3]
+    assert "rnea_ws" in _calls(sl.model_rnea) and "aba" in _calls(sl.plant_aba)
 
 
 LIGHT_LLVM = r"""
@@ -413,7 +423,7 @@ arm = kd.models.load("puma560")
 simulate(arm, np.zeros(6), np.zeros(6), np.linspace(0, 0.01, 3),
          PDGravity(arm, 100.0, 20.0, np.full(6, 0.3)), method="rk4", codegen=True)
 c = compiled(arm)
-mod = _codegen.load(_codegen._source(c.J, c.G, 0, c.J, c.G, PD_GRAVITY, False))
+mod = _codegen.load(_codegen.source(c.J, c.G, 0, c.J, c.G, PD_GRAVITY, False))
 (sig,) = mod._advance.signatures  # compiled in this process: the caches are empty
 ir = mod._advance.inspect_llvm(sig)
 print("aba_reusing" in ir, ir.count("NRT_incref"), ir.count("NRT_decref"))

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import kinedyn as kd
-from kinedyn.compiled import C_INERTIA, compiled
+from kinedyn.compiled import C_INERTIA, compiled, workspace
 from kinedyn.dynamics import _kernels as DK
 from kinedyn.dynamics.regressor import motor_parameters
 from conftest import PANDA_URDF, UR5_URDF, erd_urdf
@@ -36,7 +36,7 @@ def regressor_by_columns(robot, q, qd, qdd):
         J = np.array(c.J)
         J[:, C_INERTIA:C_INERTIA + 10] = 0.0
         J[j // 10, C_INERTIA + j % 10] = 1.0
-        DK.rnea(J, c.G, q, qd, qdd, 0, Y[:, j])
+        DK.rnea_ws(J, c.G, q, qd, qdd, 0, Y[:, j], workspace(n))
     return Y
 
 

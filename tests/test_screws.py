@@ -391,7 +391,7 @@ def test_generated_code_and_simulation_on_a_helical_chain():
         q, qd, tau = rng.uniform(-2, 2, (3, n))
         a, b = np.empty(n), np.empty(n)
         assert gen.aba(c.J, c.G, q, qd, tau, 0, a) == 0
-        DK.aba(c.J, c.G, q, qd, tau, 0, b)
+        DK.aba_ws(c.J, c.G, q, qd, tau, 0, b, c.work)
         _close(a, b, "generated aba", 1e-11)
         gen.rnea(c.J, c.G, q, qd, tau, 0, a)
         _close(a, kd.rnea(r, q, qd, tau), "generated rnea", 1e-11)

@@ -241,7 +241,8 @@ def test_joint_limits_clamp_holds_the_arm_at_its_stops():
     from kinedyn.compiled import compiled
     q, qd = x[:6].copy(), x[6:].copy()
     K._clamp(compiled(puma).J, compiled(puma).G, 0, q, qd, puma.lower, puma.upper,
-             np.empty((6, 6)), np.empty((6, 6)), np.empty(6, dtype=np.int64), np.empty(6))
+             np.empty((6, 6)), np.empty((6, 6)), np.empty(6, dtype=np.int64), np.empty(6),
+             compiled(puma).work)
     from kinedyn.control._python_run import _clamp
     y = _clamp(puma, False, x, 6, puma.lower, puma.upper)
     assert qd[1] == 0.0 and y[7] == 0.0 and np.abs(qd).max() > 0.1

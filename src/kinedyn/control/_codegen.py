@@ -1,184 +1,166 @@
-"""The compiled simulation loop specialised to one robot and one control law
-(``simulate(..., codegen=True)``).
+"""Instances of the simulation loop's template (:mod:`kinedyn.control._kernels`): one law on
+the layer's kernels (``simulate(..., codegen=False)``), or one robot and one law on dynamics
+generated for it (``codegen=True``).
 
-The loop of :mod:`kinedyn.control._kernels` calls the layer's ``aba`` for the plant and
-``gravity`` for the controller's model, and ``control`` dispatches on the law. Here ABA
-and gravity (and the energies, when the controller's model is the plant) are generated
-for the robots at hand (:mod:`kinedyn.dynamics._generated`),
-``control`` calls the one law, and the loop's source is compiled again with these in
-place, as a module written to a cache directory: numba caches its compiled code beside it,
-so a robot and law compile once per machine. The module's name is a hash of its source,
-which holds the robot's numbers and the loop as this version of kinedyn has it; the
-cache of its functions is stamped with the kinedyn modules it imports
-(:mod:`kinedyn.kernels._diskcache`), so a changed callee recompiles it.
+An instance is the loop's text below its line ``PLUGS_END``, the same in every instance,
+under a block of its own that binds the names the loop takes from outside
+(:mod:`kinedyn.control._plugs` has them): ``LAW`` and ``CLAMP``, which numba reads as
+constants (the other laws and the hard stops are not compiled), and the plant's and the
+controller model's dynamics. For one robot these are ABA, gravity, RNEA and the energies
+generated as straight-line code for its numbers (:mod:`kinedyn.dynamics._generated`); PD +
+gravity and computed torque generate their dynamics to leave ``cos q, sin q`` in ``R[6:8]``,
+where the plant's ABA at the same ``q`` reads them. Nothing in the loop's text is edited.
 
-With a law that allocates nothing (none, PD, PD + gravity and computed torque, on the
-generated gravity and RNEA) and no hard stops, the steps and the law (and the records,
-when the energies are generated) are compiled without reference counting
-(:func:`kinedyn.kernels._jit.kernel`'s ``refcount=False``): numba's increfs and decrefs of
-the array arguments were a third of a step. PD + gravity and computed torque share the
-trigonometry of their dynamics with the plant's ABA at the same ``q``.
-
-The directory is ``generated`` under kinedyn's cache (:mod:`kinedyn._cache`:
-``$KINEDYN_CACHE``, else the user's cache directory).
+Each instance is a module written to a cache directory, named by a hash of its text (which
+holds the robot's numbers and the loop as this version of kinedyn has it); numba caches its
+compiled code beside it, stamped with the kinedyn modules it imports
+(:mod:`kinedyn.kernels._diskcache`), so a changed callee recompiles it. The directory is
+``generated`` under kinedyn's cache (:mod:`kinedyn._cache`: ``$KINEDYN_CACHE``, else the
+user's cache directory).
 """
 from __future__ import annotations
 
+import ast
 import inspect
-import re
 import threading
 
 from kinedyn._cache import load_module
 from kinedyn.compiled import C_GEAR, C_KIND
 from kinedyn.errors import KinedynError
-from kinedyn.control._kernels import (
-    CARTESIAN_PD,
-    COMPUTED_TORQUE,
-    IMPEDANCE,
-    NONE,
-    OPERATIONAL_SPACE,
-    PD,
-    PD_GRAVITY,
-    PD_PLUS,
-    SLOTINE_LI,
-)
+from kinedyn.control._kernels import COMPUTED_TORQUE, PD_GRAVITY, PD_PLUS
 
 __all__ = ["simulate_kernel", "law_kernel", "dynamics_kernels", "load"]
 
-# The loop's import of the layer's kernels, which the specialised module replaces.
-_LOOP_IMPORT = ("from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, "
-                "potential, rnea\n")
+PLUGS_END = "# --- PLUGS_END"
 # What the generated kernels' source needs.
-_IMPORTS = """from math import cos, sin  # noqa: E402
+_IMPORTS = """from math import cos, sin
 
-from kinedyn.kernels import NONFINITE  # noqa: E402
-from kinedyn.kernels.algebra import all_finite as finite  # noqa: E402
-
+from kinedyn.kernels import NONFINITE
+from kinedyn.kernels._jit import kernel
+from kinedyn.kernels.algebra import all_finite as finite
 """
-# The names those imports bind, in the module they share with the loop's source.
-_IMPORTED = ("cos", "sin", "NONFINITE", "finite")
-_HEADER = """
+# An instance on the layer's kernels: one law, with or without the hard stops.
+_LAYER_PLUGS = """from kinedyn.control._plugs import (model_gravity, model_kinetic, model_potential,
+                                    model_rnea, plant_aba, plant_kinetic, plant_potential)
 
-# --- generated for one robot and law by kinedyn.control._codegen -------------------------
-from kinedyn.dynamics._kernels import {generic}  # noqa: E402
-""" + _IMPORTS
-# The law each controller code calls (the branches of the loop's ``control``).
-_LAWS = {
-    NONE: None,
-    PD: "_law_pd(False, Jc, Gc, q, qd, Kp, Kd, R, tau)",
-    PD_GRAVITY: "_law_pd(True, Jc, Gc, q, qd, Kp, Kd, R, tau)",
-    COMPUTED_TORQUE: "_law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau)",
-    PD_PLUS: "_law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau)",
-    SLOTINE_LI: "_law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd)",
-    CARTESIAN_PD: "_law_cartesian_pd(Jc, Gc, t, q, qd, Kp, Kd, Gam, S, tau)",
-    OPERATIONAL_SPACE: "_law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau)",
-    IMPEDANCE: "_law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau)",
-}
-_ALLOCATION_FREE = {NONE, PD, PD_GRAVITY, COMPUTED_TORQUE}
-_STEP = ("_advance",)
-# Per law: the function and call of its dynamics at the state's q, the call to the same
-# dynamics generated (by the named function of kinedyn.dynamics._generated, as
-# ``gravity_sharing``, ...) to leave cos q, sin q in R[6:8] for the plant's ABA.
-_SHARING = {
-    PD_GRAVITY: ("_law_pd", "gravity(Jc, Gc, q, 0, tau)",
-                 "gravity_sharing(Jc, Gc, q, 0, tau, R[6:8])", "gravity_source"),
-    COMPUTED_TORQUE: ("_law_computed_torque", "rnea(Jc, Gc, q, qd, R[2], 0, tau)",
-                      "rnea_sharing(Jc, Gc, q, qd, R[2], 0, tau, R[6:8])", "rnea_source"),
-}
-# The plant's ABA calls at the same q, taking them.
-_REUSE = (
-    ("_advance", "aba(J, G, qa, va, tau, flags, Kv[j])",
-     "aba_reusing(J, G, qa, va, tau, flags, Kv[j], R[6:8])"),
-    ("_deriv", "aba(J, G, q, qd, tau, flags, qdd)",
-     "aba_reusing(J, G, q, qd, tau, flags, qdd, R[6:8])"),
-)
-_RUN = ("_run", "_record", "_deriv", "_lyapunov", "_kinetic", "_potential")
-_NO_CLAMP = """
+LAW = {law}
+CLAMP = {clamp}
+"""
+# The plugs over generated kernels ({aba}: its name, {cs}: ", R[6:8]" when it reads the
+# law's cos q, sin q; the same for the law's gravity and RNEA, which may be the layer's).
+_GENERATED_PLUGS = """
+
 @kernel(refcount=False, internal=True)
-def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
-    pass  # this module is generated for runs without hard stops: never called
+def plant_aba(J, G, q, qd, tau, flags, qdd, R, ws):
+    return {aba}(J, G, q, qd, tau, flags, qdd{aba_cs})
 
-"""
-_CONTROL = """
-@kernel(refcount={refcount}, internal=True)
-def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
-            ys, tau, zd, S):
-    for i in range(q.shape[0]):
-        tau[i] = 0.0
-{law}    _saturate(tau, tau_max, tau_ff)
 
+@kernel(refcount=False, internal=True)
+def model_gravity(Jc, Gc, q, tau, R, ws):
+    return {gravity}(Jc, Gc, q, 0, tau{gravity_cs})
+
+
+@kernel(refcount=False, internal=True)
+def model_rnea(Jc, Gc, q, qd, qdd, tau, R, ws):
+    return {rnea}(Jc, Gc, q, qd, qdd, 0, tau{rnea_cs})
+
+
+@kernel(refcount=False, internal=True)
+def plant_kinetic(J, G, q, qd, W, ws):
+    kinetic(J, G, q, qd, 0, W[0])
+    return W[0, 0]
+
+
+@kernel(refcount=False, internal=True)
+def plant_potential(J, G, q, W, ws):
+    potential(J, G, q, 0, W[0])
+    return W[0, 0]
+
+
+LAW = {law}
+CLAMP = {clamp}
 """
 _loops: dict = {}  # the robots' numbers -> the module's loop
 _lock = threading.Lock()
 
 
-def _control(ctrl: int, refcount: bool) -> str:
-    """The source of a ``control`` that calls the law ``ctrl`` alone."""
-    law = "" if _LAWS[ctrl] is None else ("    _reference(breaks, coeffs, t, q, qd, R)\n"
-                                          f"    {_LAWS[ctrl]}\n")
-    return _CONTROL.format(refcount=refcount, law=law)
-
-
-def _light(source: str, light: bool) -> str:
-    """A loop function's source decorated for the specialised module."""
-    head, rest = source.split("\n", 1)
-    if not head.startswith("@"):
-        raise RuntimeError(f"kinedyn.control._codegen: no decorator on {head!r}")
-    return f"@kernel(refcount={not light}, internal=True)\n{rest}\n"
-
-
-def _source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
+def _body() -> str:
+    """The loop's text below ``PLUGS_END`` (that line included)."""
     from kinedyn.control import _kernels
+
+    text = inspect.getsource(_kernels)
+    if text.count(PLUGS_END) != 1:
+        raise RuntimeError("kinedyn.control._codegen: the loop has no single PLUGS_END line")
+    return text[text.index(PLUGS_END):]
+
+
+def _bound(source: str) -> set:
+    """The names a module's top level binds."""
+    names = set()
+    for node in ast.parse(source).body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            names.update((a.asname or a.name).split(".")[0] for a in node.names)
+        elif isinstance(node, ast.Assign):
+            for t in node.targets:
+                names.update(n.id for n in ast.walk(t) if isinstance(n, ast.Name))
+    return names
+
+
+def _instance(plugs: str) -> str:
+    """The loop's text under the block ``plugs``."""
+    body = _body()
+    # A name of the plugs that the loop binds again would change meaning silently (the
+    # loop's status NONFINITE = -1000 read as the kernels' -1 made a blown-up run a
+    # singular mass matrix). The loop's own imports of the same objects are fine.
+    clash = (_bound(plugs) & _bound(body)) - {"kernel", "np"}
+    if clash:
+        raise RuntimeError(f"kinedyn.control._codegen: the loop binds {sorted(clash)}, which "
+                           "an instance's plugs define")
+    return plugs + "\n" + body
+
+
+def _generated_plugs(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
+    """The plugs of the loop for the plant ``J, G`` (drive terms of ``flags``) under the law
+    ``ctrl`` on the model ``Jc, Gc``: ABA, the model's gravity (its RNEA for the laws that
+    use it) and the plant's energies generated; the rest the layer's."""
     from kinedyn.dynamics import _generated as g
 
-    loop = inspect.getsource(_kernels)
-    if loop.count(_LOOP_IMPORT) != 1:  # the loop changed: keep this module in step
-        raise RuntimeError("kinedyn.control._codegen: the loop's import of aba and gravity "
-                           "was not found")
-    # A global of the loop that the header's imports rebind would change meaning silently
-    # (the loop's status NONFINITE = -1000 became the kernels' -1: a blown-up run read as a
-    # singular mass matrix).
-    clash = [name for name in _IMPORTED if re.search(rf"^{name}\b\s*=", loop, re.M)]
-    if clash:
-        raise RuntimeError(f"kinedyn.control._codegen: the loop defines {clash}, which the "
-                           "generated kernels' imports rebind")
-    generated = [g.aba_source(J, G, flags)[0], g.gravity_source(Jc, Gc)[0]]
-    generic = ["coriolis", "crba", "kinetic", "potential", "rnea"]
     same = J.shape == Jc.shape and bool((J == Jc).all() and (G == Gc).all())
+    # The law's dynamics and the plant's ABA at the same q: one cos and sin each (they are
+    # of gear * q: the gears must agree too).
+    share = ctrl in (PD_GRAVITY, COMPUTED_TORQUE) and bool(
+        (J[:, [C_KIND, C_GEAR]] == Jc[:, [C_KIND, C_GEAR]]).all())
+    shared = ("gravity" if ctrl == PD_GRAVITY else "rnea") if share else None
+    names = {"law": ctrl, "clamp": bool(clamp), "aba": "aba", "aba_cs": "",
+             "gravity": "gravity", "gravity_cs": "", "rnea": "rnea_ws", "rnea_cs": ", ws"}
+    head = ""
+    if share:
+        names["aba"], names["aba_cs"] = "aba_reusing", ", R[6:8]"
+        names[shared], names[f"{shared}_cs"] = f"{shared}_sharing", ", R[6:8]"
+    sources = [g.aba_source(J, G, flags, names["aba"], "reuse" if share else "compute"),
+               g.gravity_source(Jc, Gc, names["gravity"],
+                                "share" if shared == "gravity" else "compute")]
+    if ctrl in (COMPUTED_TORQUE, PD_PLUS):
+        if shared != "rnea":
+            names["rnea"], names["rnea_cs"] = "rnea", ""
+        sources.append(g.rnea_source(Jc, Gc, names["rnea"],
+                                     "share" if shared == "rnea" else "compute"))
+    else:
+        head += "from kinedyn.dynamics._kernels import rnea_ws\n"
+    sources += [g.kinetic_source(J, G), g.potential_source(J, G)]
+    # The controller's V is of its model: the plant's generated energies when it is the
+    # plant, else the layer's.
     if same:
-        # the energies are the plant's (E) and the controller's (V): one robot, generated
-        generated += [g.kinetic_source(J, G)[0], g.potential_source(J, G)[0]]
-        generic.remove("kinetic")
-        generic.remove("potential")
-    if ctrl in (COMPUTED_TORQUE, PD_PLUS):  # the laws' inverse dynamics, of their model
-        generated.append(g.rnea_source(Jc, Gc)[0])
-        generic.remove("rnea")
-    # The hard stops' impulse needs the (allocating) CRBA: with them, reference counting.
-    light = ctrl in _ALLOCATION_FREE and not clamp
-    # Later definitions replace the loop's own (names are looked up when compiled). The
-    # steps run without reference counting when the law allows; the whole run (records
-    # too) when the energies are generated as well.
-    names = _STEP + (_RUN if same else ())
-    sources = {name: inspect.getsource(getattr(_kernels, name)) for name in names}
-    # (the cos and sin are of gear * q: the gears must agree too)
-    if ctrl in _SHARING and (J[:, [C_KIND, C_GEAR]] == Jc[:, [C_KIND, C_GEAR]]).all():
-        # The law's dynamics and the plant's ABA are at the same q: one cos and sin each.
-        law_fn, old, new, source_fn = _SHARING[ctrl]
-        shared = getattr(g, source_fn)(Jc, Gc, new.split("(")[0], "share")[0]
-        generated += [g.aba_source(J, G, flags, "aba_reusing", "reuse")[0], shared]
-        sources[law_fn] = inspect.getsource(getattr(_kernels, law_fn))
-        for name, old, new in [(law_fn, old, new), *_REUSE]:
-            if name in sources:
-                if sources[name].count(old) != 1:
-                    raise RuntimeError(f"kinedyn.control._codegen: {old!r} not in {name}")
-                sources[name] = sources[name].replace(old, new)
-    tail = [_control(ctrl, refcount=not light)]
-    tail += [_light(src, light) for src in sources.values()]
-    if light:
-        tail.append(_NO_CLAMP)
-    return (loop.replace(_LOOP_IMPORT, "") + "\n"
-            + _HEADER.format(generic=", ".join(generic))
-            + "\n\n".join(generated) + "\n" + "\n".join(tail))
+        tail = "\nmodel_kinetic = plant_kinetic\nmodel_potential = plant_potential\n"
+    else:
+        head += ("from kinedyn.control._plugs import model_kinetic, model_potential  "
+                 "# noqa: F401\n")
+        tail = ""
+    return ('"""The simulation loop for one robot and one law (kinedyn.control._codegen)."""\n'
+            + _IMPORTS + head + "\n\n" + "\n\n".join(src for src, _ in sources)
+            + _GENERATED_PLUGS.format(**names) + tail)
 
 
 def load(src: str):
@@ -192,29 +174,25 @@ def dynamics_kernels(J, G, flags: int = 0):
     each with the layer's signature (:mod:`kinedyn.dynamics._generated`)."""
     from kinedyn.dynamics import _generated as g
 
-    return load("from kinedyn.kernels._jit import kernel\n" + _IMPORTS + "\n\n".join(
+    return load(_IMPORTS + "\n\n" + "\n\n".join(
         [g.aba_source(J, G, flags)[0], g.rnea_source(J, G)[0], g.gravity_source(J, G)[0],
          g.kinetic_source(J, G)[0], g.potential_source(J, G)[0]]))
 
 
 def law_kernel(ctrl: int, clamp: bool):
-    """``simulate_rows`` for the law ``ctrl`` alone, on the layer's kernels (any robot):
-    the generic loop with ``control`` calling that law, and without the hard stops' impulse
-    unless ``clamp``. The loop of every law compiles every law's dynamics (the regressor,
-    the Coriolis matrix, ...) into each of its functions; one law's loop compiles in about
-    half the time. Without a writable cache directory, the package's loop of every law."""
+    """``simulate_rows`` for the law ``ctrl`` alone, on the layer's kernels (any robot), and
+    without the hard stops' impulse unless ``clamp``: the loop of every law compiles every
+    law's dynamics (the regressor, the Coriolis matrix, ...); one law's loop compiles in
+    about half the time. Without a writable cache directory, the package's loop of every
+    law."""
     key = ("law", ctrl, bool(clamp))
     with _lock:
         if key in _loops:
             return _loops[key]
     from kinedyn.control import _kernels
 
-    loop = inspect.getsource(_kernels)
-    tail = _control(ctrl, refcount=True) + ("" if clamp else _NO_CLAMP)
     try:
-        kernel = load(loop + "\n"
-                      "# --- one law, on the layer's kernels (kinedyn.control._codegen) ---\n"
-                      + tail).simulate_rows
+        kernel = load(_instance(_LAYER_PLUGS.format(law=ctrl, clamp=bool(clamp)))).simulate_rows
     except KinedynError:
         kernel = _kernels.simulate_rows
     with _lock:
@@ -237,6 +215,11 @@ def simulate_kernel_is_compiled(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool
         return False
 
 
+def source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
+    """The text of :func:`simulate_kernel`'s module."""
+    return _instance(_generated_plugs(J, G, flags, Jc, Gc, ctrl, clamp))
+
+
 def simulate_kernel(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool):
     """``simulate_rows`` (the loop's signature) with the ABA of the plant ``J, G`` (drive
     terms of ``flags``) and the gravity of the controller's model ``Jc, Gc`` generated,
@@ -247,7 +230,7 @@ def simulate_kernel(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool):
     with _lock:
         if numbers in _loops:  # (tracing and hashing cost ~10 ms: once per process)
             return _loops[numbers]
-    loop = load(_source(J, G, flags, Jc, Gc, ctrl, clamp)).simulate_rows
+    loop = load(source(J, G, flags, Jc, Gc, ctrl, clamp)).simulate_rows
     with _lock:
         _loops[numbers] = loop
     return loop

@@ -3,9 +3,17 @@ controllers and trajectories evaluated inside the loop.
 
 One simulation per initial condition ``b`` (and per robot ``r = b`` when a stack of robots
 of one structure is given, else ``r = 0``); the batch is shared among threads in row slices
-(:func:`kinedyn._call.parallel_rows`; the kernel holds no GIL). The dynamics is the layer's
-ABA kernel :func:`~kinedyn.dynamics._kernels.aba`; the controllers call its ``gravity``,
-``rnea`` and ``coriolis``, on the same packed arrays.
+(:func:`kinedyn._call.parallel_rows`; the kernel holds no GIL). Each simulation owns its
+scratch and one workspace of the kernels (:func:`kinedyn.compiled.workspace`), made once in
+:func:`simulate_rows`: nothing else in the loop allocates, so it is compiled without
+reference counts.
+
+The loop is a template. What it takes from outside (the plant's ABA and energies, the
+controller model's gravity, inverse dynamics and energies, the law to compile and whether
+the hard stops are) is imported above the line ``PLUGS_END`` from
+:mod:`kinedyn.control._plugs` (the layer's kernels, every law); an instance of the loop is
+this file's text below that line under a block of its own (:mod:`kinedyn.control._codegen`:
+one law on the layer's kernels, or one robot and one law on code generated for it).
 
 Controller codes (``ctrl``), with ``e = q_r - q``, ``ed = qd_r - qd`` for the reference
 ``q_r(t)`` (a piecewise polynomial, :mod:`kinedyn.trajectory._pp`):
@@ -37,27 +45,34 @@ the estimate has no entries (``nz = 0``). The controllers use the rigid-body
 model (no armature, no friction), as their Python twins in :mod:`kinedyn.control.controllers`.
 
 Status per simulation: 0 done; ``j + 1`` stopped at joint ``j``'s limit; ``-(j + 1)`` the mass
-matrix became singular at joint ``j``; ``RUN_NONFINITE`` (-1000) the state became non-finite.
-(Not named ``NONFINITE``: the loop specialised to a robot, :mod:`kinedyn.control._codegen`,
-imports the dynamics kernels' ``NONFINITE`` (-1) into the same module, which replaced this
-one and made a blown-up run read as a singular mass matrix at the first joint.)
+matrix became singular at joint ``j``; ``RUN_NONFINITE`` (-1000) the state became non-finite
+(not the kernels' ``NONFINITE``, -1, which generated plugs import into an instance).
 """
 from __future__ import annotations
 
+# --- the plugs: the plant's dynamics, the controller model's, and what to compile ---------
+# (kinedyn.control._plugs has their signatures; an instance of this loop has its own block
+# here, and below the next line the text of this file)
+from kinedyn.control._plugs import (CLAMP, LAW, model_gravity, model_kinetic,  # noqa: F401
+                                    model_potential, model_rnea, plant_aba, plant_kinetic,
+                                    plant_potential)
+# --- PLUGS_END: below this line, the same text in every instance of the loop -------------
 import numpy as np
 
-from kinedyn.compiled import C_ARMATURE
-# (a line of its own: kinedyn.control._codegen takes the next one out of the loop's source)
-from kinedyn.dynamics._kernels import ARMATURE
-from kinedyn.dynamics._kernels import aba, coriolis, crba, gravity, kinetic, potential, rnea
-from kinedyn.dynamics._regressor_kernels import SLOTINE, regressor
+from kinedyn.compiled import C_ARMATURE, workspace_size
+from kinedyn.control._plugs import ANY_LAW
+from kinedyn.dynamics._kernels import ARMATURE, coriolis_ws, crba_ws
+from kinedyn.dynamics._regressor_kernels import SLOTINE, regressor_ws
 from kinedyn.kernels._jit import kernel
 from kinedyn.kernels.algebra import (cholesky_factor, cholesky_solve, cholesky_substitute,
                                      log_so3)
-from kinedyn.kinematics._kernels import fk_jacobian, jacobian_dot_qd
+from kinedyn.kinematics._kernels import fk_jacobian, jacobian_dot_qd_ws
 from kinedyn.trajectory._pp import pp_eval
 
-njit = kernel  # FMA contraction, cached, never failing at import (kinedyn.kernels._jit)
+# Everything the loop calls is compiled without reference counts (it allocates nothing: the
+# scratch and the kernels' workspace are simulate_rows', once per simulation).
+light = kernel(refcount=False, internal=True)
+_workspace_size = light(workspace_size)
 
 NONE, PD, PD_GRAVITY, COMPUTED_TORQUE, PD_PLUS, SLOTINE_LI = 0, 1, 2, 3, 4, 5
 # The task-space laws (kinedyn.control.task_space): their parameters in row 0 of ``Gam``
@@ -69,7 +84,7 @@ IGNORE_LIMITS, STOP_AT_LIMITS, CLAMP_AT_LIMITS = 0, 1, 2
 RUN_NONFINITE = -1000
 
 
-@njit(internal=True)
+@light
 def _matvec_add(A, x, y, s):
     """``y += s A x`` (``A`` ``(m, n)``)."""
     m, n = A.shape
@@ -80,7 +95,7 @@ def _matvec_add(A, x, y, s):
         y[i] += s * acc
 
 
-@njit(internal=True)
+@light
 def _quad(A, x):
     """``x^T A x``."""
     n = x.shape[0]
@@ -102,39 +117,39 @@ def _reference(breaks, coeffs, t, q, qd, R):
 
 
 @kernel(inline=True)
-def _law_pd(with_gravity, Jc, Gc, q, qd, Kp, Kd, R, tau):
+def _law_pd(with_gravity, Jc, Gc, q, qd, Kp, Kd, R, tau, ws):
     if with_gravity:
-        gravity(Jc, Gc, q, 0, tau)
+        model_gravity(Jc, Gc, q, tau, R, ws)
     _gain_add(Kp, R[3], tau, 1.0)
     _gain_add(Kd, qd, tau, -1.0)
 
 
 @kernel(inline=True)
-def _law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau):
+def _law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau, ws):
     # The outer loop's acceleration, kept in row 2 (the reference's qdd is not needed
     # again this step).
     _gain_add(Kd, R[4], R[2], 1.0)
     _gain_add(Kp, R[3], R[2], 1.0)
-    rnea(Jc, Gc, q, qd, R[2], 0, tau)
+    model_rnea(Jc, Gc, q, qd, R[2], tau, R, ws)
 
 
 @kernel(inline=True)
-def _law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau):
-    rnea(Jc, Gc, q, qd, R[2], 0, tau)
-    coriolis(Jc, Gc, q, qd, 0, Cm)
+def _law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau, ws):
+    model_rnea(Jc, Gc, q, qd, R[2], tau, R, ws)
+    coriolis_ws(Jc, Gc, q, qd, 0, Cm, ws)
     _matvec_add(Cm, R[4], tau, 1.0)  # C (qd_r - qd)
     _gain_add(Kp, R[3], tau, 1.0)
     _gain_add(Kd, R[4], tau, 1.0)
 
 
 @kernel(inline=True)
-def _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd):
+def _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd, ws):
     n = q.shape[0]
     _gain_add(Kp, R[3], R[1], 1.0)  # v_r
     _gain_add(Kp, R[4], R[2], 1.0)  # a_r
     for i in range(n):
         R[5, i] = qd[i] - R[1, i]
-    regressor(Jc, Gc, q, qd, R[2], R[1], SLOTINE, Y)
+    regressor_ws(Jc, Gc, q, qd, R[2], R[1], SLOTINE, Y, ws)
     _matvec_add(Y, z, tau, 1.0)
     _gain_add(Kd, R[5], tau, -1.0)
     for j in range(z.shape[0]):
@@ -169,7 +184,7 @@ S_L = 33
 S_ROWS = 33
 
 
-@njit
+@kernel
 def min_eigenvalue(E, k):
     """The smallest eigenvalue of the symmetric ``E[:k, :k]`` (cyclic Jacobi, in place;
     ``E`` is left nearly diagonal): no LAPACK call, no allocation."""
@@ -208,7 +223,7 @@ def min_eigenvalue(E, k):
     return lam
 
 
-@njit(internal=True)
+@light
 def _rotate(X, v, m, transpose):
     """Each 3-block of ``v[:m]`` times ``R`` (``R^T`` if ``transpose``), ``R`` the rotation of
     the 12-tuple pose ``X`` (row-major)."""
@@ -224,14 +239,14 @@ def _rotate(X, v, m, transpose):
             v[b + 2] = X[6] * x0 + X[7] * x1 + X[8] * x2
 
 
-@njit(internal=True)
+@light
 def _rrt(P, X, i, j):
     """Entry ``(i, j)`` of ``R_d R^T`` (``R_d`` in ``P[T_R:]``, ``R`` of the pose ``X``)."""
     return (P[T_R + 3 * i] * X[3 * j] + P[T_R + 3 * i + 1] * X[3 * j + 1]
             + P[T_R + 3 * i + 2] * X[3 * j + 2])
 
 
-@njit(internal=True)
+@light
 def _task_errors(Jc, Gc, t, q, qd, P, S):
     """The frame's Jacobian into ``S[S_J:S_J + 6]``, the errors ``e``, ``ed`` and the
     reference's acceleration into rows ``S_E``, ``S_ED``, ``S_XDD`` (in the task's axes);
@@ -275,8 +290,8 @@ def _task_errors(Jc, Gc, t, q, qd, P, S):
     return X
 
 
-@njit(internal=True)
-def _law_cartesian_pd(Jc, Gc, t, q, qd, Kp, Kd, Gam, S, tau):
+@light
+def _law_cartesian_pd(Jc, Gc, t, q, qd, Kp, Kd, Gam, R, S, tau, ws):
     """``tau = J^T (Kp e + Kd ed) + g(q)`` (the force turned to base axes first)."""
     P = Gam[0]
     n = q.shape[0]
@@ -289,7 +304,7 @@ def _law_cartesian_pd(Jc, Gc, t, q, qd, Kp, Kd, Gam, S, tau):
     _gain_add(Kd, S[S_ED, :m], F, 1.0)
     if P[T_LOCAL] != 0.0:
         _rotate(X, F, m, False)
-    gravity(Jc, Gc, q, 0, tau)
+    model_gravity(Jc, Gc, q, tau, R, ws)
     for j in range(n):
         acc = 0.0
         for k in range(m):
@@ -297,8 +312,8 @@ def _law_cartesian_pd(Jc, Gc, t, q, qd, Kp, Kd, Gam, S, tau):
         tau[j] += acc
 
 
-@njit(internal=True)
-def _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau):
+@light
+def _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, R, S, tau, ws):
     """``tau = J^T Lambda (a - Jdot qd) + C qd + g + (M - J^T Lambda J) a0``, with
     ``a = xdd_r + Kd ed + Kp e`` (in base axes), ``Lambda = (J M^-1 J^T + lambda^2 I)^-1``
     (``lambda^2 = lambda_max^2 (1 - (sigma/eps)^2)`` while the smallest singular value
@@ -316,10 +331,10 @@ def _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau):
     if P[T_LOCAL] != 0.0:
         _rotate(X, a, m, False)
     f = S[S_F]
-    jacobian_dot_qd(Jc, Gc, q, qd, 0, S[S_JDQD, :6])
+    jacobian_dot_qd_ws(Jc, Gc, q, qd, 0, S[S_JDQD, :6], ws)
     for k in range(m):
         f[k] = a[k] - S[S_JDQD, k]
-    crba(Jc, Gc, q, 0, Cm)
+    crba_ws(Jc, Gc, q, 0, Cm, ws)
     L = S[S_L:S_L + n, :n]
     for i in range(n):
         for j in range(n):
@@ -359,7 +374,7 @@ def _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau):
     z0 = S[S_ZERO]
     for j in range(n):
         z0[j] = 0.0
-    rnea(Jc, Gc, q, qd, z0[:n], 0, tau)  # C qd + g
+    model_rnea(Jc, Gc, q, qd, z0[:n], tau, R, ws)  # C qd + g
     for j in range(n):
         acc = 0.0
         for k in range(m):
@@ -391,14 +406,14 @@ def _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau):
             tau[i] += acc
 
 
-@njit(internal=True)
-def _task_lyapunov(ctrl, J, G, q, qd, Kp, Kd, P, W, S, out):
+@light
+def _task_lyapunov(ctrl, J, G, q, qd, Kp, Kd, P, W, S, out, ws):
     """``V`` and the proof's ``Vdot`` of a task-space law from the errors its last call left
     in ``S`` (:mod:`kinedyn.control.task_space` has the proofs)."""
     m = int(0.5 * P.shape[0]) if ctrl == OPERATIONAL_SPACE else Kp.shape[1]
     e, ed = S[S_E, :m], S[S_ED, :m]
     if ctrl == CARTESIAN_PD:
-        out[0] = _kinetic(J, G, q, qd, W) + 0.5 * _gain_quad(Kp, e)
+        out[0] = model_kinetic(J, G, q, qd, W, ws) + 0.5 * _gain_quad(Kp, e)
         out[1] = -_gain_quad(Kd, ed)
     elif ctrl == OPERATIONAL_SPACE:  # x^T P x, x = (e, ed); Vdot = -x^T x
         V = 0.0
@@ -441,35 +456,51 @@ def _saturate(tau, tau_max, tau_ff):
         tau[i] = x + tau_ff[i]
 
 
-@njit(internal=True)
+@light
 def control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
-            ys, tau, zd, S):
+            ys, tau, zd, S, ws):
     """The torque of controller ``ctrl`` into ``tau`` (and, for Slotine-Li, the estimate's
     rate into ``zd``), computed with the controller's own model ``Jc, Gc`` (which may differ
     from the simulated plant's). ``R`` ``(8, n)`` scratch: the reference ``q_r, qd_r,
     qdd_r`` in rows 0-2, then ``e`` and ``ed`` in rows 3-4 (Slotine-Li: ``v_r``, ``a_r`` in
-    rows 1-2 and ``s`` in row 5); rows 6-7 are the specialised loop's (the cosines and sines
-    of ``q`` its law's gravity shares with its ABA); ``Y`` ``(n, nz)`` and ``ys`` ``(nz,)``
-    scratch; ``S`` the task-space laws' scratch (layout ``S_*``). One law
-    per function, so that the loop specialised to a robot and a law
-    (:mod:`kinedyn.control._codegen`) calls its law alone."""
+    rows 1-2 and ``s`` in row 5); rows 6-7 are the plugs' (generated dynamics leave the
+    cosines and sines of ``q`` there for the plant's ABA); ``Y`` ``(n, nz)`` and ``ys``
+    ``(nz,)`` scratch; ``S`` the task-space laws' scratch (layout ``S_*``); ``ws`` the
+    kernels' workspace. An instance of the loop for one law (``LAW``) compiles that law
+    alone: numba drops the branches whose test is false of constants."""
     for i in range(q.shape[0]):
         tau[i] = 0.0
     if ctrl != NONE:
         _reference(breaks, coeffs, t, q, qd, R)
-        if ctrl == PD or ctrl == PD_GRAVITY:
-            _law_pd(ctrl == PD_GRAVITY, Jc, Gc, q, qd, Kp, Kd, R, tau)
-        elif ctrl == COMPUTED_TORQUE:
-            _law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau)
-        elif ctrl == PD_PLUS:
-            _law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau)
-        elif ctrl == CARTESIAN_PD:
-            _law_cartesian_pd(Jc, Gc, t, q, qd, Kp, Kd, Gam, S, tau)
-        elif ctrl == OPERATIONAL_SPACE or ctrl == IMPEDANCE:
-            _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, S, tau)
-        else:
-            _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd)
+        _law(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, Cm, R, Y, ys, tau, zd, S, ws)
     _saturate(tau, tau_max, tau_ff)
+
+
+@kernel(inline=True)
+def _law(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, Cm, R, Y, ys, tau, zd, S, ws):
+    if LAW == ANY_LAW or LAW == PD or LAW == PD_GRAVITY:
+        if ctrl == PD or ctrl == PD_GRAVITY:
+            _law_pd(ctrl == PD_GRAVITY, Jc, Gc, q, qd, Kp, Kd, R, tau, ws)
+            return
+    if LAW == ANY_LAW or LAW == COMPUTED_TORQUE:
+        if ctrl == COMPUTED_TORQUE:
+            _law_computed_torque(Jc, Gc, q, qd, Kp, Kd, R, tau, ws)
+            return
+    if LAW == ANY_LAW or LAW == PD_PLUS:
+        if ctrl == PD_PLUS:
+            _law_pd_plus(Jc, Gc, q, qd, Kp, Kd, Cm, R, tau, ws)
+            return
+    if LAW == ANY_LAW or LAW == CARTESIAN_PD:
+        if ctrl == CARTESIAN_PD:
+            _law_cartesian_pd(Jc, Gc, t, q, qd, Kp, Kd, Gam, R, S, tau, ws)
+            return
+    if LAW == ANY_LAW or LAW == OPERATIONAL_SPACE or LAW == IMPEDANCE:
+        if ctrl == OPERATIONAL_SPACE or ctrl == IMPEDANCE:
+            _law_operational_space(Jc, Gc, t, q, qd, Kp, Kd, Gam, Cm, R, S, tau, ws)
+            return
+    if LAW == ANY_LAW or LAW == SLOTINE_LI:
+        if ctrl == SLOTINE_LI:
+            _law_slotine_li(Jc, Gc, q, qd, z, Kp, Kd, Gam, R, Y, ys, tau, zd, ws)
 
 
 @kernel(inline=True)
@@ -494,7 +525,7 @@ def _gain_quad(K, x):
     return _quad(K, x)
 
 
-@njit(internal=True)
+@light
 def _finite(x):
     for i in range(x.shape[0]):
         if not np.isfinite(x[i]):
@@ -502,14 +533,14 @@ def _finite(x):
     return True
 
 
-@njit(internal=True)
-def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
+@light
+def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b, ws):
     """Hard, inelastic stops. A joint past a limit is put back on it. The joints on a stop
     and moving into it (the set ``A``) are stopped by impulses on them alone: the new
     velocity is the one nearest the old in the kinetic metric with ``qd_A = 0``, so the
     free joints ``F`` get ``qd_F += M_FF^-1 M_FA qd_A`` and kinetic energy is only lost.
     ``A`` grows while another joint is then moving into its stop. ``M`` and ``L`` ``(n,
-    n)``, ``idx`` (int, ``n``) and ``b`` ``(n,)`` scratch."""
+    n)``, ``idx`` (int, ``n``) and ``b`` ``(n,)`` scratch, ``ws`` the kernels'."""
     n = q.shape[0]
     for i in range(n):
         if q[i] < lower[i]:
@@ -529,7 +560,7 @@ def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
         if not grew:
             return
         if not have_M:
-            crba(J, G, q, flags & ARMATURE, M)
+            crba_ws(J, G, q, flags & ARMATURE, M, ws)
             have_M = True
         # the free joints, compacted: L[0:m, 0:m] = M_FF, b = M_FA qd_A
         m = 0
@@ -558,78 +589,71 @@ def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b):
                 m += 1
 
 
-@njit(internal=True)
+@light
 def _deriv(ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max,
-           Cm, R, Y, ys, tau, qdd, zd, S):
+           Cm, R, Y, ys, tau, qdd, zd, S, ws):
     """``qdd`` (and ``zd``) under the controller's torque ``tau``; 0, ``i + 1`` for a
     singular joint ``i`` (ABA's status), or -1 for a non-finite state."""
     if not (_finite(q) and _finite(qd) and _finite(z)):
         return -1
     control(ctrl, Jc, Gc, t, q, qd, z, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max, Cm, R, Y,
-            ys, tau, zd, S)
-    return aba(J, G, q, qd, tau, flags, qdd)
+            ys, tau, zd, S, ws)
+    return plant_aba(J, G, q, qd, tau, flags, qdd, R, ws)
 
 
-@njit(internal=True)
-def _kinetic(J, G, q, qd, W):
-    kinetic(J, G, q, qd, 0, W[0])
-    return W[0, 0]
-
-
-@njit(internal=True)
-def _potential(J, G, q, W):
-    potential(J, G, q, 0, W[0])
-    return W[0, 0]
-
-
-@njit(internal=True)
-def _lyapunov(ctrl, J, G, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, S, out):
-    """``V`` and ``Vdot`` (the proof's expression) at the state, into ``out[0:2]``; ``R``
-    holds the reference and the errors of the last :func:`control` call at this state."""
+@light
+def _lyapunov(ctrl, J, G, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, S, out, ws):
+    """``V`` and ``Vdot`` (the proof's expression) at the state, into ``out[0:2]``, of the
+    controller's model ``J, G``; ``R`` holds the reference and the errors of the last
+    :func:`control` call at this state."""
+    out[0] = np.nan
+    out[1] = np.nan
     n = q.shape[0]
-    if ctrl == PD or ctrl == PD_GRAVITY:
-        V = _kinetic(J, G, q, qd, W) + 0.5 * _gain_quad(Kp, R[3])
-        if ctrl == PD:
-            V += _potential(J, G, q, W) - v0
-        out[0] = V
-        out[1] = -_gain_quad(Kd, qd)
-    elif ctrl == COMPUTED_TORQUE:
-        for i in range(n):
-            x[i] = R[3, i]
-            x[n + i] = R[4, i]
-        out[0] = _quad(P, x)
-        acc = 0.0
-        for i in range(2 * n):
-            acc += x[i] * x[i]
-        out[1] = -acc
-    elif ctrl == PD_PLUS:
-        out[0] = _kinetic(J, G, q, R[4], W) + 0.5 * _gain_quad(Kp, R[3])
-        out[1] = -_gain_quad(Kd, R[4])
-    elif ctrl == SLOTINE_LI:
-        # 1/2 s^T M s + 1/2 (z - theta)^T Gamma^-1 (z - theta)
-        for j in range(z.shape[0]):
-            ys[j] = z[j] - theta[j]
-        out[0] = _kinetic(J, G, q, R[5], W) + 0.5 * _quad(P, ys)
-        out[1] = -_gain_quad(Kd, R[5])
-    elif ctrl == CARTESIAN_PD or ctrl == OPERATIONAL_SPACE or ctrl == IMPEDANCE:
-        _task_lyapunov(ctrl, J, G, q, qd, Kp, Kd, P, W, S, out)
-    else:
-        out[0] = np.nan
-        out[1] = np.nan
+    if LAW == ANY_LAW or LAW == PD or LAW == PD_GRAVITY:
+        if ctrl == PD or ctrl == PD_GRAVITY:
+            V = model_kinetic(J, G, q, qd, W, ws) + 0.5 * _gain_quad(Kp, R[3])
+            if ctrl == PD:
+                V += model_potential(J, G, q, W, ws) - v0
+            out[0] = V
+            out[1] = -_gain_quad(Kd, qd)
+    if LAW == ANY_LAW or LAW == COMPUTED_TORQUE:
+        if ctrl == COMPUTED_TORQUE:
+            for i in range(n):
+                x[i] = R[3, i]
+                x[n + i] = R[4, i]
+            out[0] = _quad(P, x)
+            acc = 0.0
+            for i in range(2 * n):
+                acc += x[i] * x[i]
+            out[1] = -acc
+    if LAW == ANY_LAW or LAW == PD_PLUS:
+        if ctrl == PD_PLUS:
+            out[0] = model_kinetic(J, G, q, R[4], W, ws) + 0.5 * _gain_quad(Kp, R[3])
+            out[1] = -_gain_quad(Kd, R[4])
+    if LAW == ANY_LAW or LAW == SLOTINE_LI:
+        if ctrl == SLOTINE_LI:
+            # 1/2 s^T M s + 1/2 (z - theta)^T Gamma^-1 (z - theta)
+            for j in range(z.shape[0]):
+                ys[j] = z[j] - theta[j]
+            out[0] = model_kinetic(J, G, q, R[5], W, ws) + 0.5 * _quad(P, ys)
+            out[1] = -_gain_quad(Kd, R[5])
+    if LAW == ANY_LAW or LAW == CARTESIAN_PD or LAW == OPERATIONAL_SPACE or LAW == IMPEDANCE:
+        if ctrl == CARTESIAN_PD or ctrl == OPERATIONAL_SPACE or ctrl == IMPEDANCE:
+            _task_lyapunov(ctrl, J, G, q, qd, Kp, Kd, P, W, S, out, ws)
 
 
-@njit(internal=True)
+@light
 def _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam, theta, breaks,
             coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, qdd, zd, lv, oq, oqd, oqdd, otau,
-            oz, oE, oV, oVd, S):
+            oz, oE, oV, oVd, S, ws):
     st = _deriv(ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, Gam, breaks, coeffs, tau_ff,
-                tau_max, Cm, R, Y, ys, tau, qdd, zd, S)
+                tau_max, Cm, R, Y, ys, tau, qdd, zd, S, ws)
     n = q.shape[0]
-    E = _kinetic(J, G, q, qd, W) + _potential(J, G, q, W)
+    E = plant_kinetic(J, G, q, qd, W, ws) + plant_potential(J, G, q, W, ws)
     if flags & ARMATURE:
         for i in range(n):
             E += 0.5 * J[i, C_ARMATURE] * qd[i] * qd[i]
-    _lyapunov(ctrl, Jc, Gc, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, S, lv)
+    _lyapunov(ctrl, Jc, Gc, q, qd, z, Kp, Kd, P, v0, theta, W, R, x, ys, S, lv, ws)
     for i in range(n):
         oq[b, k, i] = q[i]
         oqd[b, k, i] = qd[i]
@@ -643,17 +667,16 @@ def _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam, th
     return st
 
 
-@njit(internal=True)
+@light
 def _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, Gam, breaks,
              coeffs, tau_ff, tau_max, lower, upper, limit_mode, Cm, Lc, ic, bc, R, Y, ys, tau,
-             qa, za, Kq, Kv, Kz, S):
+             qa, za, Kq, Kv, Kz, S, ws):
     """``nsub`` steps of ``h`` [s] from the state ``(q, qd, z)`` at the output time ``t``
     (in place), with row 0 of ``Kv, Kz`` holding the slope there. RK4's stage ``j`` is at
     ``x + c_j h k_{j-1}`` (``c = 0, 1/2, 1/2, 1``), its slope in row ``j`` of ``Kq`` (the
     stage's velocity), ``Kv`` (its acceleration) and ``Kz`` (the estimate's rate);
     semi-implicit Euler uses stage 0 alone. ``qa, za`` scratch. Returns ``(bad,
-    s)``: 0, or the status of the failing step ``s``. (The loop specialised to a robot
-    compiles it without reference counting.)"""
+    s)``: 0, or the status of the failing step ``s``."""
     bad = 0
     n = q.shape[0]
     nz = z.shape[0]
@@ -684,8 +707,8 @@ def _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, Ga
             # stage state needs no check here: it reaches ABA (through q, qd or tau), which
             # reports it.
             control(ctrl, Jc, Gc, tj, qa, va, za, Kp, Kd, Gam, breaks, coeffs, tau_ff,
-                    tau_max, Cm, R, Y, ys, tau, Kz[j], S)
-            st = aba(J, G, qa, va, tau, flags, Kv[j])
+                    tau_max, Cm, R, Y, ys, tau, Kz[j], S, ws)
+            st = plant_aba(J, G, qa, va, tau, flags, Kv[j], R, ws)
             if st != 0:
                 break
         if st == 0:
@@ -718,15 +741,16 @@ def _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, Ga
             if bad:
                 break
         elif limit_mode == CLAMP_AT_LIMITS:
-            _clamp(J, G, flags, q, qd, lower, upper, Cm, Lc, ic, bc)
+            if CLAMP:  # (an instance without the hard stops is never given this mode)
+                _clamp(J, G, flags, q, qd, lower, upper, Cm, Lc, ic, bc, ws)
     return bad, s
 
 
-@njit(internal=True)
+@light
 def _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, P, v0, Gam,
          theta, breaks, coeffs, tau_ff, tau_max, lower, upper, limit_mode, W, Cm, Lc, ic, bc, R,
          Y, ys, x, lv, tau, qa, za, Kq, Kv, Kz, oq, oqd, oqdd, otau, oz, oE, oV, oVd, status,
-         t_stop, S):
+         t_stop, S, ws):
     """Simulation ``b`` from output ``k0`` to ``k1``: record each output and advance to the
     next (:func:`simulate_rows` has the arguments; the rest is its scratch)."""
     T = t_out.shape[0]
@@ -735,7 +759,7 @@ def _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp
         # the record leaves f at this output's state in row 0 (no second evaluation)
         st = _record(b, k, ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, P, v0, Gam,
                      theta, breaks, coeffs, tau_ff, tau_max, W, Cm, R, Y, ys, x, tau, Kv[0],
-                     Kz[0], lv, oq, oqd, oqdd, otau, oz, oE, oV, oVd, S)
+                     Kz[0], lv, oq, oqd, oqdd, otau, oz, oE, oV, oVd, S, ws)
         if st != 0:
             status[b] = -st if st > 0 else RUN_NONFINITE
             t_stop[b] = t
@@ -745,7 +769,7 @@ def _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp
         h = (t_out[k + 1] - t) / nsub
         bad, s = _advance(nsub, h, t, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd,
                           Gam, breaks, coeffs, tau_ff, tau_max, lower, upper, limit_mode, Cm,
-                          Lc, ic, bc, R, Y, ys, tau, qa, za, Kq, Kv, Kz, S)
+                          Lc, ic, bc, R, Y, ys, tau, qa, za, Kq, Kv, Kz, S, ws)
         if bad != 0:
             status[b] = bad
             t_stop[b] = t + s * h + h
@@ -803,10 +827,11 @@ def simulate_rows(Jc, Gc, Js, Gs, q_state, qd_state, z_state, t_out, nsub, metho
         Kq, Kv, Kz = np.empty((4, n)), np.empty((4, n)), np.empty((4, nz))
         qa, za = np.empty(n), np.empty(nz)
         S = np.empty((S_ROWS + n, max(n, 6)))  # the task-space laws' scratch
+        ws = np.empty(_workspace_size(n))  # the kernels' (kinedyn.compiled.workspace)
         _run(b, k0, k1, t_out, nsub, method, ctrl, Jc, Gc, J, G, q, qd, z, flags, Kp, Kd, P, v0,
              Gam, theta, breaks, coeffs, tau_ff, tau_max, lo, hi, limit_mode, W, Cm, Lc, ic, bc,
              R, Y, ys, x, lv, tau, qa, za, Kq, Kv, Kz, oq, oqd, oqdd, otau, oz, oE, oV, oVd,
-             status, t_stop, S)
+             status, t_stop, S, ws)
         for i in range(n):
             q_state[b, i] = q[i]
             qd_state[b, i] = qd[i]

@@ -1,9 +1,9 @@
 """Compiled kernels (numba) for the analytic derivatives of the dynamics.
 
-Each has the layer's signature ``kernel(J, G, x_1, ..., x_m, flags, out) -> status`` (see
-:mod:`kinedyn.kernels`), writes one output array and allocates its own scratch ``W`` (one
-row per joint, columns named above each kernel); the batched twins come from
-:func:`kinedyn.kernels.batch.twin`.
+Each has the layer's signature ``kernel(J, G, x_1, ..., x_m, flags, out, ws) -> status``
+(see :mod:`kinedyn.kernels`), writes one output array and lays out its scratch ``W`` (one
+row per joint, columns named above each kernel) in the caller's workspace ``ws``; the
+batched twins come from :func:`kinedyn.kernels.batch.twin`.
 
 Everything is written in the **base frame** (Featherstone's fixed-frame form, as the CRBA
 and Coriolis kernels of :mod:`kinedyn.dynamics._kernels`): each joint's screw ``S_i``, every
@@ -53,20 +53,18 @@ from __future__ import annotations
 
 from math import sqrt
 
-import numpy as np
 
 from kinedyn.compiled import C_ARMATURE, C_DAMPING, G_GRAVITY, fits
 from kinedyn.dynamics._kernels import ARMATURE, FRICTION, drive_torque
 from kinedyn.kernels import NONFINITE, OVERFLOW
 from kinedyn.kernels.algebra import all_finite as finite_all
 from kinedyn.kernels._jit import kernel
-from kinedyn.kernels.batch import allocating
 from kinedyn.kernels.algebra import (ZERO6, ZERO10, add6, add10, all_finite, axpy6, cross, idot,
                                      dot6, fcross, imul, mcross, put6, row6, row10)
 from kinedyn.kernels.passes import B_I, B_S, NB, world_pass
 
-__all__ = ["rnea_derivatives", "forward_derivatives", "gravity_jacobian", "mass_derivatives",
-           "mass_dot", "mass_inverse", "ARMATURE", "FRICTION"]
+__all__ = ["rnea_derivatives_ws", "forward_derivatives_ws", "gravity_jacobian_ws",
+           "mass_derivatives_ws", "mass_dot_ws", "mass_inverse_ws", "ARMATURE", "FRICTION"]
 
 finite = all_finite
 
@@ -484,9 +482,3 @@ def forward_derivatives_ws(J, G, q, qd, tau, flags, out, ws):
             dq[i, j] = -s
             dqd[i, j] = -t
     return 0 if finite_all(out) else OVERFLOW
-
-
-# --- the allocating forms ``k(J, G, x_1, ..., x_m, flags, out)`` ---------------------------
-# For compiled callers that keep no workspace of their own: the simulation loop's laws and
-# dynamics, and the per-robot code generated from it (kinedyn.control._codegen).
-mass_inverse = allocating(mass_inverse_ws, 1)

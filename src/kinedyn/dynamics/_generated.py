@@ -290,7 +290,9 @@ def _function(name: str, args: str, checks: str, tape: Tape, tail: list[str]) ->
     lines = []
     for entry in body:
         lines.extend("    " + s for s in entry.split("\n"))
-    return f"@kernel\ndef {name}({args}):\n" + "\n".join(lines) + "\n", len(live)
+    # (no allocation, so no reference counts: the loop's instances call them from code
+    # compiled without)
+    return f"@kernel(refcount=False)\ndef {name}({args}):\n" + "\n".join(lines) + "\n", len(live)
 
 
 def _out(x) -> str:

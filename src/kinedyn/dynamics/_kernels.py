@@ -1,8 +1,9 @@
 """Compiled dynamics kernels: RNEA, CRBA, Christoffel C, gravity, ABA, energies.
 
-Each has the layer's signature ``kernel(J, G, x_1, ..., x_m, flags, out) -> status`` (see
-:mod:`kinedyn.kernels`) and allocates its own scratch ``W`` (one row per joint, columns
-named below each kernel); the batched twins come from :func:`kinedyn.kernels.batch.twin`.
+Each has the layer's signature ``kernel(J, G, x_1, ..., x_m, flags, out, ws) -> status``
+(see :mod:`kinedyn.kernels`) and lays out its scratch ``W`` (one row per joint, columns
+named below each kernel) in the caller's workspace ``ws``; the batched twins come from
+:func:`kinedyn.kernels.batch.twin`.
 Two forms, each where it is cheaper:
 
 - **Link frames** (RNEA, gravity): one sweep out (:func:`~kinedyn.kernels.passes.link_pass`)
@@ -15,13 +16,11 @@ Two forms, each where it is cheaper:
 """
 from __future__ import annotations
 
-import numpy as np
 
 from kinedyn.compiled import C_ARMATURE, C_DAMPING, C_FRICTION, C_INERTIA, G_GRAVITY, fits
 from kinedyn.kernels import NONFINITE, OVERFLOW
 from kinedyn.kernels.algebra import all_finite as finite_all
 from kinedyn.kernels._jit import kernel
-from kinedyn.kernels.batch import allocating
 from kinedyn.kernels.algebra import (IDENTITY, add6, add10, all_finite, axpy6, cross, dot6,
                                      fcross, force_out, idot, imul, motion_in, put6, put12,
                                      row6, row10, row12)
@@ -348,15 +347,3 @@ def potential_ws(J, G, q, flags, out, ws):
         h2 += X[6] * e0 + X[7] * e1 + X[8] * e2 + m * X[11]
     out[0] = -(G[G_GRAVITY] * h0 + G[G_GRAVITY + 1] * h1 + G[G_GRAVITY + 2] * h2)
     return 0 if finite_all(out) else OVERFLOW
-
-
-# --- the allocating forms ``k(J, G, x_1, ..., x_m, flags, out)`` ---------------------------
-# For compiled callers that keep no workspace of their own: the simulation loop's laws and
-# dynamics, and the per-robot code generated from it (kinedyn.control._codegen).
-rnea = allocating(rnea_ws, 3)
-gravity = allocating(gravity_ws, 1)
-crba = allocating(crba_ws, 1)
-coriolis = allocating(coriolis_ws, 2)
-aba = allocating(aba_ws, 3)
-kinetic = allocating(kinetic_ws, 2)
-potential = allocating(potential_ws, 1)

@@ -20,14 +20,12 @@ which is ``I a + v x* I v`` again when ``v_r = v``; summed, it gives
 """
 from __future__ import annotations
 
-import numpy as np
 
 from kinedyn.compiled import G_GRAVITY, fits
 from kinedyn.dynamics._kernels import ARMATURE, FRICTION
 from kinedyn.kernels import NONFINITE, OVERFLOW
 from kinedyn.kernels.algebra import all_finite as finite_all
 from kinedyn.kernels._jit import kernel
-from kinedyn.kernels.batch import allocating
 from kinedyn.kernels.algebra import (IDENTITY, all_finite, axpy6, compose, cross, dot6, fcross,
                                      force_out, imul, mcross, motion_in, put6, put12, row6,
                                      row12)
@@ -208,9 +206,3 @@ def potential_regressor_ws(J, G, q, flags, out, ws):
         for c in range(4, 10):
             out[10 * i + c] = 0.0
     return 0 if finite_all(out) else OVERFLOW
-
-
-# --- the allocating forms ``k(J, G, x_1, ..., x_m, flags, out)`` ---------------------------
-# For compiled callers that keep no workspace of their own: the simulation loop's laws and
-# dynamics, and the per-robot code generated from it (kinedyn.control._codegen).
-regressor = allocating(regressor_ws, 4)

@@ -1,5 +1,5 @@
-"""One template for the batched twin of every single-configuration kernel, one for the
-scalar twin of a kernel writing one number, and one for a kernel's allocating form.
+"""One template for the batched twin of every single-configuration kernel, and one for the
+scalar twin of a kernel writing one number.
 
 A kernel ``k(J, G, x_1, ..., x_m, flags, out, ws) -> status`` handles one configuration
 (``x_j`` ``(n,)``, status 0 when done) in the caller's workspace ``ws``
@@ -24,14 +24,12 @@ import types
 
 import numpy as np
 
-from kinedyn.compiled import workspace_size
 from kinedyn.kernels._jit import kernel as _jit
 
-__all__ = ["twin", "scalar_twin", "allocating"]
+__all__ = ["twin", "scalar_twin"]
 
 _TWINS: dict = {}
 _SCALARS: dict = {}
-_ALLOCATING: dict = {}
 
 
 def _t1(J, G, a, flags, out, ws, start, stop):
@@ -86,44 +84,14 @@ def _s2(J, G, a, b, flags, ws):
 _SCALAR_TEMPLATES = {1: _s1, 2: _s2}
 
 
-# The allocating form ``k(J, G, x_1, ..., x_m, flags, out)``, for compiled callers that keep
-# no workspace of their own (the simulation loop's laws and dynamics).
-def _a1(J, G, a, flags, out):
-    return KERNEL(J, G, a, flags, out, np.empty(workspace_size(J.shape[0])))  # noqa: F821
-
-
-def _a2(J, G, a, b, flags, out):
-    return KERNEL(J, G, a, b, flags, out, np.empty(workspace_size(J.shape[0])))  # noqa: F821
-
-
-def _a3(J, G, a, b, c, flags, out):
-    return KERNEL(J, G, a, b, c, flags, out,  # noqa: F821
-                  np.empty(workspace_size(J.shape[0])))
-
-
-def _a4(J, G, a, b, c, d, flags, out):
-    return KERNEL(J, G, a, b, c, d, flags, out,  # noqa: F821
-                  np.empty(workspace_size(J.shape[0])))
-
-
-_ALLOCATING_TEMPLATES = {1: _a1, 2: _a2, 3: _a3, 4: _a4}
-
-
 def _bind(kernel, template, prefix: str, **opts):
     py_func = kernel.py_func
     name = f"{prefix}_{py_func.__module__.replace('.', '_')}_{py_func.__name__}"
     py = types.FunctionType(template.__code__, {"KERNEL": kernel, "np": np,
-                                                "workspace_size": _workspace_size,
                                                 "__name__": __name__}, name)
     py.__qualname__ = name
     py.__module__ = __name__
     return _jit(py, **opts)
-
-
-# The one formula, compiled for the allocating forms.
-_workspace_size = _jit(internal=True)(workspace_size)
-
-
 
 
 def twin(kernel, arity: int):
@@ -143,14 +111,4 @@ def scalar_twin(kernel, arity: int):
     if fn is None:
         fn = _SCALARS[kernel] = _bind(kernel, _SCALAR_TEMPLATES[arity], "scalar",
                                       fastmath=False, refcount=False)
-    return fn
-
-
-def allocating(kernel, arity: int):
-    """``kernel`` without the workspace argument: ``k(J, G, x_1, ..., x_m, flags, out)``,
-    which makes one per call (for compiled callers only)."""
-    fn = _ALLOCATING.get(kernel)
-    if fn is None:
-        fn = _ALLOCATING[kernel] = _bind(kernel, _ALLOCATING_TEMPLATES[arity], "allocating",
-                                         fastmath=False, internal=True)
     return fn

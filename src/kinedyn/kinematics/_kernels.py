@@ -5,13 +5,11 @@ Each has the layer's signature ``kernel(J, G, q[, qd], flags, out) -> status`` (
 """
 from __future__ import annotations
 
-import numpy as np
 
 from kinedyn.compiled import C_GEAR, C_KIND, G_TOOL_P, G_TOOL_R, PRISMATIC
 from kinedyn.kernels import NONFINITE, OVERFLOW
 from kinedyn.kernels.algebra import all_finite as finite_all
 from kinedyn.kernels._jit import FM, kernel  # noqa: F401  (FM: for the analytic IK until ported)
-from kinedyn.kernels.batch import allocating
 from kinedyn.kernels.algebra import IDENTITY, all_finite, compose, cross, row_pose, write_pose
 from kinedyn.kernels.joint import axes_world, link_pose, pitch
 
@@ -155,11 +153,3 @@ def jacobian_dot_qd_ws(J, G, q, qd, flags, out, ws):
             out[1] += zd1 * qk
             out[2] += zd2 * qk
     return 0 if finite_all(out) else OVERFLOW
-
-
-# --- the allocating forms ``k(J, G, x_1, ..., x_m, flags, out)`` ---------------------------
-# For compiled callers that keep no workspace of their own: the simulation loop's laws and
-# dynamics, and the per-robot code generated from it (kinedyn.control._codegen).
-fk = allocating(fk_ws, 1)
-jacobian = allocating(jacobian_ws, 1)
-jacobian_dot_qd = allocating(jacobian_dot_qd_ws, 2)
