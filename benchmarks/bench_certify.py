@@ -5,8 +5,8 @@ For each robot: the wall time of one ``certify(robot)`` with the defaults (4096 
 warm-up run that compiles the kernels, and for each constant its estimate, rigorous bound and the
 relative gap ``|bound - estimate| / estimate``. No anchor: no other library computes these.
 
-Rows: ``robot, what, value, unit`` (``what`` = ``seconds`` or ``<constant> gap``, with the
-estimate and the bound).
+Rows: ``robot, what, value, unit`` (``what`` = ``seconds``, ``routes`` (the route that gave
+alpha's and beta's bounds, in ``note``) or ``<constant> gap``, with the estimate and the bound).
 """
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ import time
 import kinedyn as kd
 from kinedyn.properties import certify
 
-ROBOTS = ("planar2r", "puma560", "ur5")
-KEYS = ("alpha", "beta", "k_M", "k_c", "k", "k_g", "beta_book", "k_M_book", "k_c_book",
+ROBOTS = ("planar2r", "puma560", "ur5", "panda")
+KEYS = ("alpha", "beta", "k_M", "k_c", "k", "k_g", "k2", "beta_book", "k_M_book", "k_c_book",
         "k_g_book")
 
 
@@ -31,6 +31,11 @@ def run(quick: bool = False) -> list[dict]:
         dt = time.perf_counter() - t0
         rows.append({"robot": name, "what": "seconds", "value": dt, "unit": "s",
                      "estimate": "", "bound": "", "holds": str(rep.holds)})
+        # (which route gave alpha's and beta's bounds, with its boxes)
+        routes = next((s.split("Routes that gave the bounds: ")[1].split(", the others")[0]
+                       for s in rep.notes if "Routes that gave the bounds: " in s), "")
+        rows.append({"robot": name, "what": "routes", "value": None, "unit": "",
+                     "estimate": "", "bound": "", "holds": "", "note": routes})
         for key in KEYS:
             for e in rep.properties:
                 if key in e.estimate and e.bound is not None:

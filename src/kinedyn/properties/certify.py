@@ -345,7 +345,24 @@ _PLAN = {"beta": ("M", "lmax", 1.0), "alpha": ("M", "neg_lmin", 0.1),
          "k_g_book": ("Dg", "maxabs", 0.5), "k2": ("dG", "t4norm", 0.05)}
 
 
-_ALPHA_SCALED = 1.0  # weight of the box budget of alpha's scaled, shifted route
+# weight of the box budget of alpha's scaled, shifted route: it proves little where the
+# articulated-body route does not (panda: nothing in 15000 boxes, 16 s of an 85 s run), and
+# on the PUMA 560 and the UR5 the articulated route is the better one
+_ALPHA_SCALED = 0.3
+
+# A box of the Fourier route costs 2^d vertices times the size of the tensor (d the joints
+# the expansion depends on): the budget ``boxes`` is that of a 6-DoF arm whose M depends on
+# 5 joints (the PUMA 560), and a costlier arm gets the boxes of the same work (the Panda's
+# M: 2^6 x 7^2 against 2^5 x 6^2, 0.37 of the boxes). Never more boxes than ``boxes``.
+_REF_JOINTS, _REF_N = 5, 6
+
+
+def _fourier_budget(poly, boxes: int, weight: float) -> int:
+    """The box budget of one constant of the Fourier route (see ``_REF_JOINTS``)."""
+    d, m = len(poly.active), len(poly.shape)
+    work = 2.0 ** d * float(np.prod(poly.shape))
+    ref = 2.0 ** _REF_JOINTS * float(_REF_N) ** m
+    return max(1, int(boxes * weight * min(1.0, ref / work)))
 
 
 def _scaled_alpha(polys, q, budget, rtol, client, box=None,
@@ -420,9 +437,29 @@ def _articulated_alpha(robot, dom, alpha_est, boxes) -> tuple[float, A.AlphaBoun
     return res.bound, res
 
 
-def _bounds(robot, est, boxes, rtol, client, progress, q, dom=None) -> tuple[dict, dict]:
-    """The rigorous bounds of every constant over ``dom`` (None: the torus)."""
+_BETA_ARTICULATED = 0.5  # weight of beta's articulated-body budget
+
+
+def _articulated_beta(robot, dom, beta_est, boxes) -> tuple[float, A.AlphaBound | None]:
+    """beta's bound by the mirror of the articulated-body recursion (``t I - M`` is the mass
+    matrix of the chain with negated inertias): ``(inf, None)`` where it does not apply."""
+    if not beta_est > 0:
+        return np.inf, None
+    try:
+        ch = A.chain(robot)
+    except ModelError:
+        return np.inf, None
+    res = A.beta_bound(ch, (dom.lo, dom.hi), beta_est,
+                       budget=max(1, int(_BETA_ARTICULATED * boxes)))
+    return res.bound, res
+
+
+def _bounds(robot, est, boxes, rtol, client, progress, q, dom=None,
+            routes=None) -> tuple[dict, dict]:
+    """The rigorous bounds of every constant over ``dom`` (None: the torus); ``routes``, a
+    dict or None, receives for alpha and beta the name of the route that gave the bound."""
     dom = _domain(robot, "torus") if dom is None else dom
+    routes = {} if routes is None else routes
     polys = _models(robot)
     n = robot.n
     out, info = {}, {}
@@ -431,21 +468,31 @@ def _bounds(robot, est, boxes, rtol, client, progress, q, dom=None) -> tuple[dic
         factor = float(n ** _BOOK[key][1]) if key in _BOOK else 1.0
         lower = -est[key] if key == "alpha" else est[key]
         res = B.branch_and_bound(polys[src], fname, lower, factor=factor, rtol=rtol,
-                                 budget=max(1, int(boxes * weight)), client=client,
-                                 box=(dom.lo, dom.hi))
+                                 budget=_fourier_budget(polys[src], boxes, weight),
+                                 client=client, box=(dom.lo, dom.hi))
         out[key] = -res.bound if key == "alpha" else res.bound
         info[key] = res
         bar is not None and bar.update(1)
-    a_s, res = _scaled_alpha(polys, q, max(1, int(_ALPHA_SCALED * boxes)), rtol, client,
-                             (dom.lo, dom.hi), est["alpha"])
+    for key in ("alpha", "beta"):
+        routes[key] = f"Fourier expansion ({info[key].boxes} boxes)"
+    # (every route runs on its own budget and the best bound is kept, so a larger budget
+    # never gives a worse bound)
+    a_s, res = _scaled_alpha(polys, q, _fourier_budget(polys["M"], boxes, _ALPHA_SCALED),
+                             rtol, client, (dom.lo, dom.hi), est["alpha"])
     if res is not None and a_s > out["alpha"]:
         # (the route that gave alpha's bound is the one whose budget the notes report)
         out["alpha"], info["alpha"] = a_s, res
+        routes["alpha"] = f"scaled Fourier expansion ({res.boxes} boxes)"
     a_r, res = _articulated_alpha(robot, dom, est["alpha"], boxes)
     # (a proof below the working precision of M, _SINGULAR_RTOL lambda_max, is one about the
     # exact model only: the computed M cannot be told from singular there, so it is not used)
     if res is not None and a_r > out["alpha"] and a_r > _SINGULAR_RTOL * abs(est["beta"]):
         out["alpha"], info["alpha"] = a_r, res
+        routes["alpha"] = f"articulated-body recursion ({res.boxes} boxes)"
+    b_r, res = _articulated_beta(robot, dom, est["beta"], boxes)
+    if res is not None and b_r < out["beta"]:
+        out["beta"], info["beta"] = b_r, res
+        routes["beta"] = f"articulated-body recursion, mirrored ({res.boxes} boxes)"
     # M's expansion is symmetric to within its margin: sum_k ||A_k - A_k^T||_F + its pad
     # bounds max_q ||M(q) - M(q)^T||_F, a proof of the symmetry of the model
     PM = polys["M"]
@@ -509,11 +556,11 @@ def certify(robot, *, samples: int = DEFAULT_SAMPLES, seed: int | None = None,
     rng = np.random.default_rng(seed)
     vals, pts = _sample(robot, dom, int(samples), rng, client, _coriolis, progress)
     est, worst = _estimates(robot, dom, vals, pts)
-    bnd, info, why = None, {}, ""
+    bnd, info, why, routes = None, {}, "", {}
     if method != "sampled" and dom.revolute:
         try:
             bnd, info = _bounds(robot, est, int(boxes), float(rtol), client, progress,
-                                pts["q"], dom)
+                                pts["q"], dom, routes)
         except ModelError as exc:  # the model is not the trigonometric polynomial of theory
             if method == "bound":
                 raise
@@ -524,8 +571,11 @@ def certify(robot, *, samples: int = DEFAULT_SAMPLES, seed: int | None = None,
         notes.append("bounds: branch and bound over boxes of the domain on the exact Fourier "
                      "expansion of M and g (degree <= 2 and <= 1 per joint), with a Taylor "
                      "remainder; see kinedyn.properties.bounds; alpha also by the "
-                     "articulated-body recursion of M - alpha I on boxes (the best of the "
-                     "routes; kinedyn.properties.articulated). Unsettled budgets: " +
+                     "articulated-body recursion of M - alpha I on boxes, and beta by its "
+                     "mirror (the best of the routes; kinedyn.properties.articulated). "
+                     "Routes that gave the bounds: " +
+                     "; ".join(f"{k} by the {r}" for k, r in routes.items()) +
+                     ", the others by the Fourier expansion. Unsettled budgets: " +
                      (", ".join(k for k, r in info.items() if not r.converged) or "none"))
     return PropertyReport(robot.name, robot.n, robot.kind_string, tuple(entries), int(samples),
                           int(seed), time.perf_counter() - t0, tuple(notes), dom.name,

@@ -1,0 +1,58 @@
+"""Issue 20 item 4 on a 7-DoF arm: certify proves the Panda's M positive definite, each route
+of alpha and beta on its own budget, the notes saying which route gave which bound."""
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pytest
+
+import kinedyn as kd
+
+C = importlib.import_module("kinedyn.properties.certify")
+
+
+def test_fourier_budget_gives_a_costlier_box_fewer_boxes():
+    """A box of the Fourier route costs 2^d vertices times the tensor's size: the Panda's M
+    (6 joints, 7 x 7) gets the boxes of the PUMA 560's work, the PUMA and the UR5 keep the
+    budget they had (never more than ``boxes * weight``)."""
+    for name, scaled in (("puma560", False), ("ur5", False), ("planar2r", False),
+                         ("panda", True)):
+        polys = C._models(kd.models.load(name))
+        for src, weight in (("M", 1.0), ("D", 0.3), ("dG", 0.05), ("g", 1.0)):
+            got = C._fourier_budget(polys[src], 15000, weight)
+            assert 1 <= got <= int(15000 * weight), (name, src)
+            if scaled:
+                assert got < 0.5 * 15000 * weight, (name, src, got)
+            else:
+                assert got == int(15000 * weight), (name, src, got)
+    assert C._fourier_budget(C._models(kd.models.load("panda"))["M"], 1, 0.05) == 1
+
+
+@pytest.mark.slow  # about 15 s: 15000 boxes of the articulated route, 7500 of its mirror
+def test_panda_property_1_is_proved(monkeypatch):
+    """certify's alpha of the Panda is the articulated route's, positive and within 2x of
+    the estimate, so property 1 is proved (it was -20: sampled). The Fourier routes get one
+    box each here, to keep the test short: the proof is the articulated route's."""
+    panda = kd.models.load("panda")
+    monkeypatch.setattr(C, "_fourier_budget", lambda poly, boxes, weight: 1)
+    rep = kd.certify(panda, samples=256, seed=0)
+    est, b = rep[2].estimate["alpha"], rep[2].bound["alpha"]
+    assert est / 2 <= b <= est
+    assert rep[1].holds == "proved" and rep[2].holds == "proved"
+    note = next(s for s in rep.notes if s.startswith("bounds:"))
+    assert "alpha by the articulated-body recursion (" in note
+    assert "beta by the articulated-body recursion, mirrored (" in note
+    # the mirror's beta is the better one here (one box of the Fourier route gives more)
+    q = np.random.default_rng(3).uniform(*np.array(rep.box).T, (2000, panda.n))
+    assert np.linalg.eigvalsh(kd.mass_matrix(panda, q))[:, -1].max() <= rep[2].bound["beta"]
+    assert rep[2].bound["beta"] <= 3.5 * rep[2].estimate["beta"]
+
+
+@pytest.mark.parametrize("name", ["puma560", "ur5"])
+def test_notes_name_the_route_of_alpha_and_beta(name):
+    rep = kd.certify(kd.models.load(name), samples=128, seed=5, boxes=300)
+    note = next(s for s in rep.notes if s.startswith("bounds:"))
+    assert "alpha by the articulated-body recursion (" in note
+    assert "beta by the " in note and "the others by the Fourier expansion" in note
+    assert rep[1].holds == "proved"
