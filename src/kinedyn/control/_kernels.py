@@ -96,14 +96,19 @@ def _matvec_add(A, x, y, s):
 
 
 @light
+def _bilinear(a, A, b, m):
+    """``a^T A b`` over the first ``m`` entries."""
+    acc = 0.0
+    for i in range(m):
+        for j in range(m):
+            acc += a[i] * A[i, j] * b[j]
+    return acc
+
+
+@light
 def _quad(A, x):
     """``x^T A x``."""
-    n = x.shape[0]
-    acc = 0.0
-    for i in range(n):
-        for j in range(n):
-            acc += x[i] * A[i, j] * x[j]
-    return acc
+    return _bilinear(x, A, x, x.shape[0])
 
 
 @kernel(inline=True)
@@ -430,19 +435,12 @@ def _task_lyapunov(ctrl, J, G, q, qd, Kp, Kd, P, W, S, out, ws):
         for i in range(m):
             y[i] = 0.0
         _gain_add(Kp, e, y, 1.0)
-        V = 0.0
-        for i in range(m):
-            for j in range(m):
-                V += 0.5 * (ed[i] * P[i, j] * ed[j] + e[i] * P[i, j] * y[j])
+        V = 0.5 * (_bilinear(ed, P, ed, m) + _bilinear(e, P, y, m))
         for i in range(m):
             y[i] = 0.0
         _gain_add(Kd, ed, y, 1.0)
-        Vd = 0.0
-        for i in range(m):
-            for j in range(m):
-                Vd -= ed[i] * P[i, j] * y[j]
         out[0] = V
-        out[1] = Vd
+        out[1] = -_bilinear(ed, P, y, m)
 
 
 @kernel(inline=True)
