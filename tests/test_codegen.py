@@ -445,6 +445,39 @@ def test_light_codegen_loop_has_no_reference_counts_in_its_machine_code(tmp_path
     assert out.stdout.split() == ["True", "0", "0"]
 
 
+def test_asking_whether_a_loop_is_compiled_traces_and_writes_nothing(tmp_path, monkeypatch):
+    """``codegen="auto"`` asks first: in an empty cache the answer is no, and nothing was
+    generated or written; once a loop is made, the index it leaves answers yes in a
+    process that has not traced it."""
+    from kinedyn.control._kernels import PD_GRAVITY
+
+    monkeypatch.setenv("KINEDYN_CACHE", str(tmp_path))
+    monkeypatch.setattr(_codegen, "_loops", {})
+    c = compiled(ARM)
+    args = (c.J, c.G, 0, c.J, c.G, PD_GRAVITY, False)
+
+    def no_tracing(*a, **k):
+        raise AssertionError("traced")
+
+    with monkeypatch.context() as m:
+        m.setattr(_codegen, "source", no_tracing)
+        assert not _codegen.simulate_kernel_is_compiled(*args)
+    assert not list((tmp_path / "generated").glob("*"))
+    loop = _codegen.simulate_kernel(*args)
+    ctl = LAWS["pd-gravity"](ARM, np.array([0.5, -0.4]))
+    assert simulate(ARM, [0.1, 0.2], [0.0, 0.0], np.linspace(0, 0.1, 11), ctl,
+                    method="rk4", codegen=True).success
+    assert loop.overloads
+    (index,) = (tmp_path / "generated").glob("index_*.txt")
+    assert (index.parent / f"{index.read_text()}.py").is_file()
+    monkeypatch.setattr(_codegen, "_loops", {})  # as in a new process
+    with monkeypatch.context() as m:
+        m.setattr(_codegen, "source", no_tracing)
+        assert _codegen.simulate_kernel_is_compiled(*args)
+        # other numbers (another law) have no index: not compiled
+        assert not _codegen.simulate_kernel_is_compiled(*args[:5], PD_GRAVITY, True)
+
+
 def test_codegen_cache_writes_once(tmp_path, monkeypatch):
     monkeypatch.setenv("KINEDYN_CACHE", str(tmp_path))
     src = "X = 1\n"

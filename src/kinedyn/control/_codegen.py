@@ -21,10 +21,16 @@ user's cache directory).
 from __future__ import annotations
 
 import ast
+import hashlib
 import inspect
+import os
+import sys
 import threading
+from pathlib import Path
 
-from kinedyn._cache import load_module
+import numpy as np
+
+from kinedyn._cache import cache_dir, load_module
 from kinedyn.compiled import C_GEAR, C_KIND
 from kinedyn.errors import KinedynError
 from kinedyn.control._kernels import COMPUTED_TORQUE, PD_GRAVITY, PD_PLUS
@@ -200,18 +206,47 @@ def law_kernel(ctrl: int, clamp: bool):
     return kernel
 
 
+def _numbers_key(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
+    """A digest of what :func:`source` makes its text from: the numbers, and the sources of
+    the loop and of the generator (so that an edit or upgrade never finds an old entry)."""
+    from kinedyn.control import _kernels
+    from kinedyn.dynamics import _generated
+    from kinedyn.kernels import joint, tape
+
+    h = hashlib.sha256()
+    for a in (J, G, Jc, Gc):
+        h.update(repr(a.shape).encode())
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    h.update(f"{flags} {ctrl} {bool(clamp)}".encode())
+    for module in (_kernels, _generated, joint, tape, sys.modules[__name__]):
+        h.update(inspect.getsource(module).encode())
+    return h.hexdigest()[:24]
+
+
+def _index(key: str) -> Path:
+    """The file naming the module of the numbers digested as ``key``."""
+    return cache_dir("generated") / f"index_{key}.txt"
+
+
 def simulate_kernel_is_compiled(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> bool:
     """Whether :func:`simulate_kernel` of these numbers is compiled already, in this process
-    or in the disk cache (then a run loads it instead of compiling): the index of its
-    cache entry is read, nothing is compiled."""
+    or in the disk cache (then a run loads it instead of compiling). Nothing is traced,
+    written or compiled: the index that :func:`simulate_kernel` left names the module, and
+    numba's index of its cache entry is read."""
     from kinedyn.kernels._jit import ensure_cache
 
+    numbers = _numbers(J, G, flags, Jc, Gc, ctrl, clamp)
+    with _lock:
+        loop = _loops.get(numbers)
     try:
-        loop = simulate_kernel(J, G, flags, Jc, Gc, ctrl, clamp)
+        if loop is None:
+            path = _index(_numbers_key(J, G, flags, Jc, Gc, ctrl, clamp))
+            module = path.with_name(path.read_text(encoding="utf-8").strip() + ".py")
+            loop = load(module.read_text(encoding="utf-8")).simulate_rows
         if loop.overloads:
             return True
         return bool(ensure_cache(loop)._cache_file._load_index())
-    except Exception:  # nowhere to write generated code, or no disk cache: not compiled
+    except Exception:  # never generated, pruned, nowhere to write, no disk cache: no
         return False
 
 
@@ -220,17 +255,32 @@ def source(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool) -> str:
     return _instance(_generated_plugs(J, G, flags, Jc, Gc, ctrl, clamp))
 
 
+def _numbers(J, G, flags, Jc, Gc, ctrl, clamp) -> tuple:
+    return (J.tobytes(), J.shape, G.tobytes(), flags, Jc.tobytes(), Jc.shape, Gc.tobytes(),
+            ctrl, bool(clamp))
+
+
 def simulate_kernel(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool):
     """``simulate_rows`` (the loop's signature) with the ABA of the plant ``J, G`` (drive
     terms of ``flags``) and the gravity of the controller's model ``Jc, Gc`` generated,
     for the law ``ctrl`` (a code of :mod:`kinedyn.control._kernels`) alone, and for runs
     with hard stops (``clamp``, limit mode CLAMP_AT_LIMITS) or without."""
-    numbers = (J.tobytes(), J.shape, G.tobytes(), flags, Jc.tobytes(), Jc.shape, Gc.tobytes(),
-               ctrl, bool(clamp))
+    numbers = _numbers(J, G, flags, Jc, Gc, ctrl, clamp)
     with _lock:
         if numbers in _loops:  # (tracing and hashing cost ~10 ms: once per process)
             return _loops[numbers]
-    loop = load(source(J, G, flags, Jc, Gc, ctrl, clamp)).simulate_rows
+    module = load(source(J, G, flags, Jc, Gc, ctrl, clamp))
+    # where simulate_kernel_is_compiled finds the module without tracing
+    name = module.__name__
+    try:
+        path = _index(_numbers_key(J, G, flags, Jc, Gc, ctrl, clamp))
+        if not path.is_file() or path.read_text(encoding="utf-8") != name:
+            tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
+            tmp.write_text(name, encoding="utf-8")
+            os.replace(tmp, path)
+    except (OSError, KinedynError):  # only the check is slower
+        pass
+    loop = module.simulate_rows
     with _lock:
         _loops[numbers] = loop
     return loop
