@@ -309,3 +309,13 @@ def test_beta_bound_never_below_the_true_maximum_and_close_to_it(name, budget, w
     # told a beta 3x too small, it certifies nothing below the truth: those rungs fail
     low = A.beta_bound(ch, (dom.lo, dom.hi), truth / 3, budget=200)
     assert low.bound >= truth and not low.converged
+
+
+def test_panda_beta_bound_within_2x():
+    """Issue 20 item 4: the Panda's rigorous beta within 2x of the true maximum in 4000
+    boxes (the Fourier route: 4.1x in 15000; the mirror with alpha's G floor: nothing)."""
+    robot = kd.models.load("panda")
+    dom = _domain(robot, None)
+    truth = true_beta(robot, dom.lo, dom.hi, samples=4096)
+    res = A.beta_bound(A.chain(robot), (dom.lo, dom.hi), truth, budget=4000)
+    assert truth <= res.bound <= 2 * truth

@@ -43,10 +43,10 @@ def test_panda_property_1_is_proved(monkeypatch):
     note = next(s for s in rep.notes if s.startswith("bounds:"))
     assert "alpha by the articulated-body recursion (" in note
     assert "beta by the articulated-body recursion, mirrored (" in note
-    # the mirror's beta is the better one here (one box of the Fourier route gives more)
+    # the mirror's beta is the better one here, within 2x (one Fourier box gives more)
     q = np.random.default_rng(3).uniform(*np.array(rep.box).T, (2000, panda.n))
     assert np.linalg.eigvalsh(kd.mass_matrix(panda, q))[:, -1].max() <= rep[2].bound["beta"]
-    assert rep[2].bound["beta"] <= 3.5 * rep[2].estimate["beta"]
+    assert rep[2].bound["beta"] <= 2 * rep[2].estimate["beta"]
 
 
 @pytest.mark.parametrize("name", ["puma560", "ur5"])

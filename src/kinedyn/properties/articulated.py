@@ -63,6 +63,11 @@ __all__ = ["AlphaBound", "Chain", "alpha_bound", "beta_bound", "chain"]
 
 _MARGIN = 1e-12   # relative round-off margin of every Loewner bound and pivot (see above)
 _REG = 1e-6       # G's floor, relative to its largest eigenvalue (any G > 0 is valid)
+# beta's: in t I - M every joint carries the armature t (lambda_max, large), so no pivot
+# is small against it, and G measured against the centre's own small directions only
+# spreads each term's loss there; a G nearer the identity is tighter (panda: 1.5 beta_est in
+# 4000 boxes, nothing with the floor 1e-6)
+_REG_BETA = 0.3
 _FIVE = 2 * np.pi * np.arange(5) / 5
 _TAYLOR = 1.0     # [rad] joint ranges below it are bounded in the Taylor basis (_passes)
 
@@ -263,11 +268,14 @@ def _rotated(ch: Chain, k: int, Q: np.ndarray, c: np.ndarray):
     return Y0 + terms[0] + terms[2], terms
 
 
-def _passes(ch: Chain, centers: np.ndarray, radii: np.ndarray, t: np.ndarray):
+def _passes(ch: Chain, centers: np.ndarray, radii: np.ndarray, t: np.ndarray,
+            reg: float | None = None):
     """For boxes ``centers +- radii`` ``(B, n)`` and shifts ``t`` ``(B,)``: True where the
     recursion proves ``M(q) > t I`` on the whole box; the level (joint index) that failed
     (-1 where none did); and ``(B, n)`` what each joint's range cost the pivot that failed,
-    to first order [kg m^2] (the measure of which joint to split; 0 where none failed)."""
+    to first order [kg m^2] (the measure of which joint to split; 0 where none failed).
+    ``reg``: the floor of ``G`` relative to its largest eigenvalue (None: ``_REG``)."""
+    reg = _REG if reg is None else reg
     B, n = centers.shape
     L = np.broadcast_to(ch.I[n - 1], (B, 6, 6)).copy()
     Lc = L.copy()   # the same recursion at the box centre (exact): the scale of the losses
@@ -301,7 +309,7 @@ def _passes(ch: Chain, centers: np.ndarray, radii: np.ndarray, t: np.ndarray):
         # centre (exact, plus 1e-6 of its size) measures each term against the matrix it
         # perturbs: a coupling of kg m does not eat a rotational block of kg m^2
         wg, Vg = np.linalg.eigh(Yc)
-        wg = np.abs(wg) + _REG * np.abs(wg).max(-1, keepdims=True) + 1e-300
+        wg = np.abs(wg) + reg * np.abs(wg).max(-1, keepdims=True) + 1e-300
         Gh = (Vg * np.sqrt(wg)[..., None, :]) @ np.swapaxes(Vg, -1, -2)
         Gi = (Vg / np.sqrt(wg)[..., None, :]) @ np.swapaxes(Vg, -1, -2)
         # (Gh Gi = T is I only to round-off times cond(G), up to 1e6: Gh |Gi N Gi| Gh bounds
@@ -378,7 +386,7 @@ class AlphaBound:
 _LADDER = (0.0, 0.5, 0.7, 0.85, 0.95)
 
 
-def _box_values(ch, centers, radii, rungs, start=None):
+def _box_values(ch, centers, radii, rungs, start=None, reg=None):
     """The largest shift of ``rungs`` (increasing) that passes on each box (``-inf`` where
     none does; the rungs at or below ``start`` ``(B,)``, a parent's value, are not tried
     again: the box lies in the parent), and the joint to split: the one whose range cost
@@ -394,7 +402,7 @@ def _box_values(ch, centers, radii, rungs, start=None):
         idx = np.flatnonzero(live & (good < t))
         if not len(idx):
             continue
-        ok, failed, cst = _passes(ch, centers[idx], radii[idx], np.full(len(idx), t))
+        ok, failed, cst = _passes(ch, centers[idx], radii[idx], np.full(len(idx), t), reg)
         good[idx[ok]] = t
         down = idx[~ok]
         fail_at[down] = failed[~ok]
@@ -405,7 +413,7 @@ def _box_values(ch, centers, radii, rungs, start=None):
     return good, np.argmax(weight, axis=1)
 
 
-def _shift_bound(ch: Chain, box, rungs, goals, budget: int) -> AlphaBound:
+def _shift_bound(ch: Chain, box, rungs, goals, budget: int, reg=None) -> AlphaBound:
     """The least over boxes of the largest rung ``t`` proved (``M(q) > t I`` on the box):
     boxes below the first of ``goals`` are split, the worst first, the goal climbing once
     every box has reached it, until the budget runs out."""
@@ -415,7 +423,7 @@ def _shift_bound(ch: Chain, box, rungs, goals, budget: int) -> AlphaBound:
     radii = (span / 2)[None].copy()
     radii[:, 0] = 0.0  # (M does not depend on q_1)
     goals = list(goals)
-    vals, split = _box_values(ch, centers, radii, rungs)
+    vals, split = _box_values(ch, centers, radii, rungs, reg=reg)
     total = 1
     while True:
         while goals and np.all(vals >= goals[0]):
@@ -437,7 +445,7 @@ def _shift_bound(ch: Chain, box, rungs, goals, budget: int) -> AlphaBound:
         a[rows, j] -= half
         b[rows, j] += half
         newc, newr = np.concatenate([a, b]), np.concatenate([r, r])
-        v, sp = _box_values(ch, newc, newr, rungs, np.concatenate([vals[idx], vals[idx]]))
+        v, sp = _box_values(ch, newc, newr, rungs, np.concatenate([vals[idx], vals[idx]]), reg)
         total += len(newc)
         centers = np.concatenate([centers[rest], newc])
         radii = np.concatenate([radii[rest], newr])
@@ -466,7 +474,7 @@ def alpha_bound(ch: Chain, box: tuple[np.ndarray, np.ndarray], alpha_est: float,
 
 
 # the bounds of beta tried, as multiples of beta_est (the goal climbs down them)
-_BETA_LADDER = (3.0, 2.0, 1.5, 1.2, 1.05)
+_BETA_LADDER = (3.0, 2.0, 1.5, 1.3, 1.15, 1.05)
 
 
 def beta_bound(ch: Chain, box: tuple[np.ndarray, np.ndarray], beta_est: float, *,
@@ -487,5 +495,5 @@ def beta_bound(ch: Chain, box: tuple[np.ndarray, np.ndarray], beta_est: float, *
     """
     top = float(beta_est)
     rungs = [-g * top for g in _BETA_LADDER]
-    res = _shift_bound(ch.negated(), box, rungs, rungs[1:], budget)
+    res = _shift_bound(ch.negated(), box, rungs, rungs[1:], budget, _REG_BETA)
     return AlphaBound(-res.bound, res.boxes, res.converged)
