@@ -348,3 +348,34 @@ def test_a_second_process_compiles_nothing_of_a_batch_or_of_code_generation(tmp_
             for _ in range(2)]
     assert any(name.startswith("batched_") for name in runs[0])  # the first one compiled
     assert runs[1] == ["-"], runs[1]
+
+
+_IS_CACHED = textwrap.dedent("""
+    import kinedyn as kd
+    from kinedyn.dynamics._kernels import gravity_ws
+    from kinedyn.kernels._jit import is_cached
+    before = is_cached(gravity_ws)
+    kd.gravity_vector(kd.models.load("planar2r"), [0.3, -0.7])
+    print(before, is_cached(gravity_ws))
+""")
+
+
+@pytest.mark.slow  # fresh interpreters, one of them compiling gravity
+def test_is_cached_says_whether_a_call_would_compile(tmp_path):
+    """``kinedyn.kernels._jit.is_cached``: no in an empty cache; yes once compiled; yes in
+    the next process before any call (the entry is on disk for these sources); no again
+    once the kernel's source changed."""
+    root = _copy_package(tmp_path)
+    env = dict(os.environ, PYTHONPATH=str(root), KINEDYN_CACHE=str(root / "cache"))
+    env.pop("NUMBA_CACHE_DIR", None)
+
+    def run():
+        return subprocess.run([sys.executable, "-c", _IS_CACHED], env=env, cwd=root,
+                              check=True, capture_output=True, text=True,
+                              timeout=600).stdout.split()
+
+    assert run() == ["False", "True"]
+    assert run() == ["True", "True"]
+    kernel = root / "kinedyn" / "dynamics" / "_kernels.py"
+    kernel.write_text(kernel.read_text() + "\n# an edit\n")
+    assert run() == ["False", "True"]

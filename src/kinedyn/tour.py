@@ -230,13 +230,9 @@ def _warm_already() -> bool:
     from kinedyn.control._kernels import PD_GRAVITY
     from kinedyn.kinematics._ik_analytic_kernels import solve_rows
 
-    from kinedyn.kernels._jit import ensure_cache
+    from kinedyn.kernels._jit import is_cached
 
-    try:  # numba's cache index, which is empty when the sources' stamp has changed
-        return all(bool(ensure_cache(k)._cache_file._load_index())
-                   for k in (law_kernel(PD_GRAVITY, False), solve_rows))
-    except Exception:  # another numba: assume cold
-        return False
+    return all(is_cached(k) for k in (law_kernel(PD_GRAVITY, False), solve_rows))
 
 
 def _cores() -> int:

@@ -233,7 +233,7 @@ def simulate_kernel_is_compiled(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool
     or in the disk cache (then a run loads it instead of compiling). Nothing is traced,
     written or compiled: the index that :func:`simulate_kernel` left names the module, and
     numba's index of its cache entry is read."""
-    from kinedyn.kernels._jit import ensure_cache
+    from kinedyn.kernels._jit import is_cached
 
     numbers = _numbers(J, G, flags, Jc, Gc, ctrl, clamp)
     with _lock:
@@ -243,9 +243,7 @@ def simulate_kernel_is_compiled(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool
             path = _index(_numbers_key(J, G, flags, Jc, Gc, ctrl, clamp))
             module = path.with_name(path.read_text(encoding="utf-8").strip() + ".py")
             loop = load(module.read_text(encoding="utf-8")).simulate_rows
-        if loop.overloads:
-            return True
-        return bool(ensure_cache(loop)._cache_file._load_index())
+        return is_cached(loop)
     except Exception:  # never generated, pruned, nowhere to write, no disk cache: no
         return False
 

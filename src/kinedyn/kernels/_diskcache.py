@@ -275,6 +275,16 @@ class PackageCache(FunctionCache):
         if self._impl.locator.get_source_stamp() != STALE:
             super().save_overload(sig, data)
 
+    def has_entries(self) -> bool:
+        """Whether this function has machine code on disk for the current sources (its
+        index is empty when the stamp has changed): a call would load, not compile."""
+        if self._impl.locator.get_source_stamp() == STALE:
+            return False
+        try:
+            return bool(self._cache_file._load_index())
+        except Exception:  # an unreadable index: a call would compile
+            return False
+
     @contextlib.contextmanager
     def locked(self):
         """Hold an exclusive lock on this function's cache entry across processes, so that

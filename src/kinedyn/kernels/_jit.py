@@ -27,7 +27,7 @@ from kinedyn.kernels._diskcache import PackageCache
 # Let LLVM fuse multiply-adds (FMA); no reassociation, no NaN/inf assumptions.
 FM = frozenset({"contract"})
 
-__all__ = ["kernel", "InternalDispatcher", "FM", "ensure_cache"]
+__all__ = ["kernel", "InternalDispatcher", "FM", "ensure_cache", "is_cached"]
 
 _fallback: dict = {}  # "cache": the option that works when numba's own locations do not
 _cache_lock = threading.Lock()  # making a dispatcher's disk cache (ensure_cache)
@@ -133,6 +133,15 @@ def ensure_cache(disp):
                 disp._cache = _make_cache(disp.py_func)
                 disp._cache_pending = False
     return disp._cache
+
+
+def is_cached(disp) -> bool:
+    """Whether a kernel's next call runs without compiling: compiled in this process, or
+    its machine code on disk for the current sources. Reads the cache's index only."""
+    if disp.overloads:
+        return True
+    cache = ensure_cache(disp)
+    return isinstance(cache, PackageCache) and cache.has_entries()
 
 
 def _make_cache(f):
