@@ -56,3 +56,45 @@ def test_notes_name_the_route_of_alpha_and_beta(name):
     assert "alpha by the articulated-body recursion (" in note
     assert "beta by the " in note and "the others by the Fourier expansion" in note
     assert rep[1].holds == "proved"
+
+
+def test_k2_estimate_asks_the_kernel_once_per_batch(monkeypatch):
+    """The 2 n shifted configurations of the central differences go to one call of
+    mass_matrix_derivatives (a Nelder-Mead step of k2 is one row: it made 2 n calls), with
+    the same numbers as the differences taken one coordinate at a time."""
+    from kinedyn.dynamics import derivatives
+
+    robot = kd.models.load("ur5")
+    n = robot.n
+    q = np.random.default_rng(0).uniform(-3, 3, (3, n))
+    real = derivatives.mass_matrix_derivatives
+    calls = []
+    monkeypatch.setattr(derivatives, "mass_matrix_derivatives",
+                        lambda r, x: calls.append(len(x)) or real(r, x))
+    got = C._christoffel_derivative(robot, q)
+    assert calls == [3 * 2 * n]
+    h = C._FD_STEP
+    for ell in range(n):
+        e = np.zeros(n)
+        e[ell] = h
+        gp, gm = (C._christoffel(np.moveaxis(real(robot, q + s * e), -3, -1)) for s in (1, -1))
+        np.testing.assert_array_equal(got[..., ell], (gp - gm) / (2 * h))
+
+
+def test_tensor4_norm_lower_starts_from_an_n_by_n_gram_matrix(monkeypatch):
+    """The start of the alternating maximisation comes from the n x n Gram matrix of the
+    output unfolding, not the n^3 x n^3 one (0.1 s a tensor on a 6-DoF arm), and the value
+    is still attained: at most every unfolding's norm, at least the largest column."""
+    from kinedyn.properties import bounds as B
+
+    rng = np.random.default_rng(4)
+    n = 5
+    X = rng.standard_normal((4, n, n, n, n))
+    real = np.linalg.eigh
+    sizes = []
+    monkeypatch.setattr(np.linalg, "eigh", lambda A: sizes.append(A.shape[-1]) or real(A))
+    val = B.tensor4_norm_lower(X)
+    assert sizes and max(sizes) <= n
+    upper = B._f_t4norm(X).min(-1)
+    assert np.all(val <= upper * (1 + 1e-12))
+    assert np.all(val >= np.abs(X).reshape(4, n, -1).max(-1).max(-1) - 1e-12)

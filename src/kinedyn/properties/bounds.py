@@ -363,8 +363,11 @@ def tensor4_norm_lower(X: np.ndarray, iters: int = 30) -> np.ndarray:
     T = X.reshape((-1, n, n, n, n))
     unit = lambda y: y / np.maximum(np.linalg.norm(y, axis=-1, keepdims=True), 1e-300)  # noqa: E731
     # start from the leading right singular vector of the output unfolding, split per axis
+    # (Y^T u for the leading eigenvector u of the n x n Gram matrix Y Y^T: the same vector
+    # as the leading one of the n^3 x n^3 matrix Y^T Y, whose eigh cost 0.1 s a tensor)
     Y = T.reshape(len(T), n, n ** 3)
-    v = np.linalg.eigh(np.swapaxes(Y, -1, -2) @ Y)[1][..., :, -1].reshape(-1, n, n, n)
+    u = np.linalg.eigh(Y @ np.swapaxes(Y, -1, -2))[1][..., :, -1]
+    v = (u[:, None, :] @ Y)[:, 0, :].reshape(-1, n, n, n)
     vecs = [None] + [unit(np.abs(v).sum(axis=ax) + 1e-3) for ax in ((2, 3), (1, 3), (1, 2))]
     last = None
     for it in range(iters):

@@ -57,14 +57,14 @@ def _christoffel_derivative(robot, q: np.ndarray) -> np.ndarray:
     from kinedyn.dynamics.derivatives import mass_matrix_derivatives
 
     n = robot.n
-    out = np.empty(q.shape[:1] + (n, n, n, n))
-    for ell in range(n):
-        e = np.zeros(n)
-        e[ell] = _FD_STEP
-        gp, gm = (_christoffel(np.moveaxis(mass_matrix_derivatives(robot, q + s * e), -3, -1))
-                  for s in (1.0, -1.0))
-        out[..., ell] = (gp - gm) / (2 * _FD_STEP)
-    return out
+    # the 2 n shifted configurations of every row in one call (a Nelder-Mead step asks for
+    # one row: 2 n calls of one row each cost more in calls than in arithmetic)
+    E = _FD_STEP * np.eye(n)
+    shifted = np.concatenate([q[:, None, :] + E[None], q[:, None, :] - E[None]], axis=1)
+    D = mass_matrix_derivatives(robot, shifted.reshape(-1, n)).reshape(len(q), 2 * n, n, n, n)
+    G = _christoffel(np.moveaxis(D, -3, -1))               # (B, 2n, n, n, n)
+    # [..., a, j, i, l]: the difference along l
+    return np.moveaxis((G[:, :n] - G[:, n:]) / (2 * _FD_STEP), 1, -1)
 
 
 def _flat(X):
