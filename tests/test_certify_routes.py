@@ -98,3 +98,32 @@ def test_tensor4_norm_lower_starts_from_an_n_by_n_gram_matrix(monkeypatch):
     upper = B._f_t4norm(X).min(-1)
     assert np.all(val <= upper * (1 + 1e-12))
     assert np.all(val >= np.abs(X).reshape(4, n, -1).max(-1).max(-1) - 1e-12)
+
+
+@pytest.mark.parametrize("has_chain", [True, False])
+def test_fourier_routes_of_alpha_and_beta_are_the_fallback_where_a_chain_exists(
+        monkeypatch, has_chain):
+    """With the articulated route (a chain), the Fourier boxes of alpha and beta are a
+    tenth of their budget; without it (a model the chain does not reproduce) they are all
+    of it. The other constants keep theirs."""
+    from kinedyn.properties import bounds as B
+
+    robot = kd.models.load("ur5")
+    if not has_chain:
+        monkeypatch.setattr(C, "_chain", lambda robot: None)
+    real = B.branch_and_bound
+    seen = {}
+    def spy(poly, fname, lower, **kw):
+        seen.setdefault(fname, []).append(kw["budget"])
+        return real(poly, fname, lower, **kw)
+
+    monkeypatch.setattr(C.B, "branch_and_bound", spy)
+    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (64, robot.n))
+    vals = C._quantities(robot, q)
+    vals["k2"] = C._quantity(robot, "k2", q[:8])
+    est = {k: float(vals[k].min() if k == "alpha" else vals[k].max()) for k in C._PLAN}
+    C._bounds(robot, est, 200, 0.01, None, False, q)
+    share = 0.1 if has_chain else 1.0
+    assert seen["lmax"] == [int(200 * share)]
+    assert seen["vnorm"] == [200]                    # (k: not alpha or beta)
+    assert seen["neg_lmin"][0] == max(1, int(200 * 0.1 * share))

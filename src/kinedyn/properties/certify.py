@@ -421,16 +421,21 @@ def _scaled_alpha(polys, q, budget, rtol, client, box=None,
 _ALPHA_ARTICULATED = 1.0  # weight of alpha's articulated-body budget (cheap: ~0.3 ms a box)
 
 
-def _articulated_alpha(robot, dom, alpha_est, boxes) -> tuple[float, A.AlphaBound | None]:
-    """alpha's bound by the articulated-body recursion (:mod:`kinedyn.properties.articulated`):
-    each pivot against its own body, so the wrist of a 6- or 7-DoF arm is not lost in the
-    round-off of the shoulder. ``(-inf, None)`` where it does not apply (a model its chain
-    does not reproduce, or no positive estimate to aim at)."""
-    if not alpha_est > 0:
-        return -np.inf, None
+def _chain(robot) -> A.Chain | None:
+    """The articulated-body route's chain, or None where it does not apply (a joint that is
+    not revolute, a model its chain does not reproduce)."""
     try:
-        ch = A.chain(robot)
+        return A.chain(robot)
     except ModelError:
+        return None
+
+
+def _articulated_alpha(ch, dom, alpha_est, boxes) -> tuple[float, A.AlphaBound | None]:
+    """alpha's bound by the articulated-body recursion (:mod:`kinedyn.properties.articulated`)
+    on the chain ``ch`` (:func:`_chain`): each pivot against its own body, so the wrist of a
+    6- or 7-DoF arm is not lost in the round-off of the shoulder. ``(-inf, None)`` where it
+    does not apply (no chain, or no positive estimate to aim at)."""
+    if ch is None or not alpha_est > 0:
         return -np.inf, None
     res = A.alpha_bound(ch, (dom.lo, dom.hi), alpha_est,
                         budget=max(1, int(_ALPHA_ARTICULATED * boxes)))
@@ -438,16 +443,13 @@ def _articulated_alpha(robot, dom, alpha_est, boxes) -> tuple[float, A.AlphaBoun
 
 
 _BETA_ARTICULATED = 0.5  # weight of beta's articulated-body budget
+_FALLBACK = 0.1  # the Fourier routes' share of alpha's and beta's boxes where a chain exists
 
 
-def _articulated_beta(robot, dom, beta_est, boxes) -> tuple[float, A.AlphaBound | None]:
+def _articulated_beta(ch, dom, beta_est, boxes) -> tuple[float, A.AlphaBound | None]:
     """beta's bound by the mirror of the articulated-body recursion (``t I - M`` is the mass
     matrix of the chain with negated inertias): ``(inf, None)`` where it does not apply."""
-    if not beta_est > 0:
-        return np.inf, None
-    try:
-        ch = A.chain(robot)
-    except ModelError:
+    if ch is None or not beta_est > 0:
         return np.inf, None
     res = A.beta_bound(ch, (dom.lo, dom.hi), beta_est,
                        budget=max(1, int(_BETA_ARTICULATED * boxes)))
@@ -463,8 +465,15 @@ def _bounds(robot, est, boxes, rtol, client, progress, q, dom=None,
     polys = _models(robot)
     n = robot.n
     out, info = {}, {}
+    ch = _chain(robot)
+    # where the articulated-body route applies, the Fourier routes of alpha and beta are
+    # the fall-back and get _FALLBACK of their boxes (on the Panda they proved nothing, or
+    # 3 times less, in 30 of 90 s); the choice depends on the model, not on the budget, so
+    # a larger budget still never gives a worse bound
+    fallback = _FALLBACK if ch is not None else 1.0
     bar = _bar(progress, len(_PLAN) + 1, "bounds")
     for key, (src, fname, weight) in _PLAN.items():
+        weight = weight * (fallback if key in ("alpha", "beta") else 1.0)
         factor = float(n ** _BOOK[key][1]) if key in _BOOK else 1.0
         lower = -est[key] if key == "alpha" else est[key]
         res = B.branch_and_bound(polys[src], fname, lower, factor=factor, rtol=rtol,
@@ -477,19 +486,20 @@ def _bounds(robot, est, boxes, rtol, client, progress, q, dom=None,
         routes[key] = f"Fourier expansion ({info[key].boxes} boxes)"
     # (every route runs on its own budget and the best bound is kept, so a larger budget
     # never gives a worse bound)
-    a_s, res = _scaled_alpha(polys, q, _fourier_budget(polys["M"], boxes, _ALPHA_SCALED),
+    a_s, res = _scaled_alpha(polys, q, _fourier_budget(polys["M"], boxes,
+                                                       _ALPHA_SCALED * fallback),
                              rtol, client, (dom.lo, dom.hi), est["alpha"])
     if res is not None and a_s > out["alpha"]:
         # (the route that gave alpha's bound is the one whose budget the notes report)
         out["alpha"], info["alpha"] = a_s, res
         routes["alpha"] = f"scaled Fourier expansion ({res.boxes} boxes)"
-    a_r, res = _articulated_alpha(robot, dom, est["alpha"], boxes)
+    a_r, res = _articulated_alpha(ch, dom, est["alpha"], boxes)
     # (a proof below the working precision of M, _SINGULAR_RTOL lambda_max, is one about the
     # exact model only: the computed M cannot be told from singular there, so it is not used)
     if res is not None and a_r > out["alpha"] and a_r > _SINGULAR_RTOL * abs(est["beta"]):
         out["alpha"], info["alpha"] = a_r, res
         routes["alpha"] = f"articulated-body recursion ({res.boxes} boxes)"
-    b_r, res = _articulated_beta(robot, dom, est["beta"], boxes)
+    b_r, res = _articulated_beta(ch, dom, est["beta"], boxes)
     if res is not None and b_r < out["beta"]:
         out["beta"], info["beta"] = b_r, res
         routes["beta"] = f"articulated-body recursion, mirrored ({res.boxes} boxes)"
