@@ -41,14 +41,17 @@ Branch and bound splits the boxes that fail, along the joint whose range costs t
 that failed most (to first order, through the chain); each box's value is the largest ``t``
 of a ladder of fractions of the estimate that passes (any passing ``t`` is a proof on that
 box); the bound is the least value over the boxes. The upper bound of ``lambda_max`` is the
-mirror image: ``t I - M(q)`` is the mass matrix of the chain with its inertias negated, with
-the armature ``-t`` (:func:`beta_bound`). Round-off is covered by a relative margin of ``1e-12`` (100 times
-the worst accumulated error of these few 6 x 6 products, eigendecompositions and 5-point
-transforms): each ``L`` is lowered by ``1e-12`` times the sum of the Frobenius norms of the
-matrices it is made of (times the 6 x 6 identity), and each pivot must exceed ``1e-12 (|S|^T
-|L| |S| + |t|)``; where ``G^1/2`` and ``G^-1/2`` are computed, their product ``T`` is not
-exactly ``I`` (round-off times the condition of ``G``), and the computed ``||N - T N
-T^T||_F`` joins each term's loss. The chain (frames, screws, inertias) is checked against the compiled
+mirror image: ``t I - M(q)`` is the mass matrix of the chain with its inertias negated and
+the armature ``t`` at every joint (:func:`beta_bound`).
+
+Round-off is covered by a relative margin of ``1e-12`` (100 times the worst accumulated
+error of these few 6 x 6 products, eigendecompositions and 5-point transforms): each ``L``
+is lowered by ``1e-12`` times the sum of the Frobenius norms of the matrices it is made of
+(times the 6 x 6 identity; in the Taylor basis those of the Fourier terms it is recombined
+from too), and each pivot must exceed ``1e-12 (|S|^T |L| |S| + |t|)``; where ``G^1/2`` and
+``G^-1/2`` are computed, their product ``T`` is not exactly ``I`` (round-off times the
+condition of ``G``), and the computed ``||N - T N T^T||_F`` joins each term's loss. The
+chain (frames, screws, inertias) is checked against the compiled
 ``mass_matrix`` at random configurations before anything is proved from it.
 """
 from __future__ import annotations
@@ -318,8 +321,8 @@ def _passes(ch: Chain, centers: np.ndarray, radii: np.ndarray, t: np.ndarray,
         # On a short range sin phi and sin 2 phi move together (as 1 : 2): bounded apart,
         # each costs its whole |N| and the two cancel nowhere. In the Taylor basis the first
         # term is the derivative B1 + 2 B2 and the others are of order r^2 and r^3, so a
-        # range of r costs r |B1 + 2 B2|, not r |B1| + 2 r |B2| (ur5 and panda: boxes 1.1 to
-        # 3 times wider pass). Past _TAYLOR the Fourier basis is the tighter one.
+        # range of r costs r |B1 + 2 B2|, not r |B1| + 2 r |B2| (ur5 and panda: boxes up to
+        # 3.5 times wider pass). Past _TAYLOR the Fourier basis is the tighter one.
         tay = radii[:, k] < _TAYLOR
         new_terms = _taylor_terms(terms)
         size = size + 4 * sum(_fro(N) for N in terms)   # (the round-off of recombining them)
@@ -350,8 +353,8 @@ def _passes(ch: Chain, centers: np.ndarray, radii: np.ndarray, t: np.ndarray,
     # a^T D a, with a carried up the chain: a = XG_k v, and v^T Q v for Q the shorted L is
     # (Pi v)^T L (Pi v) to first order (Pi = I - S S^T L / d), so v = Pi_k X_R(c_k) a on the
     # next level. The joint whose range costs the failing pivot most is the one to halve
-    # (a loss measured against each level's own matrix instead keeps halving the shoulder
-    # of the panda, whose wrist pivots fail)
+    # (each level's loss against its own matrix, the rule before, left the Panda's bound
+    # at 0 in 15000 boxes, where this one reaches half the estimate)
     v = np.zeros((B, 6))
     for k in range(n):
         if k in loss:
