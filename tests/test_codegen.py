@@ -469,7 +469,7 @@ def test_asking_whether_a_loop_is_compiled_traces_and_writes_nothing(tmp_path, m
                     method="rk4", codegen=True).success
     assert loop.overloads
     (index,) = (tmp_path / "generated").glob("index_*.txt")
-    assert (index.parent / f"{index.read_text()}.py").is_file()
+    assert index.read_text() == loop.py_func.__module__
     monkeypatch.setattr(_codegen, "_loops", {})  # as in a new process
     with monkeypatch.context() as m:
         m.setattr(_codegen, "source", no_tracing)

@@ -241,8 +241,11 @@ def simulate_kernel_is_compiled(J, G, flags: int, Jc, Gc, ctrl: int, clamp: bool
     try:
         if loop is None:
             path = _index(_numbers_key(J, G, flags, Jc, Gc, ctrl, clamp))
-            module = path.with_name(path.read_text(encoding="utf-8").strip() + ".py")
-            loop = load(module.read_text(encoding="utf-8")).simulate_rows
+            name = path.read_text(encoding="utf-8").strip()
+            module = sys.modules.get(name)  # (imported here from another cache directory)
+            if module is None:
+                module = load(path.with_name(name + ".py").read_text(encoding="utf-8"))
+            loop = module.simulate_rows
         return is_cached(loop)
     except Exception:  # never generated, pruned, nowhere to write, no disk cache: no
         return False
