@@ -396,7 +396,7 @@ def test_every_instance_of_the_loop_counts_no_references_but_its_entry():
             inlined = fn.targetoptions.get("inline") == "always"  # typed in its callers
             if name not in ("simulate_rows", "min_eigenvalue") and not inlined:
                 assert not _counts_references(fn), (mod.__name__, name)
-        for name in ("control", "_advance", "_run", "_record", "_deriv", "_lyapunov",
+        for name in ("control", "_advance", "_run", "_record", "_lyapunov",
                      "_clamp", "plant_aba", "model_gravity", "model_rnea", "plant_kinetic"):
             assert isinstance(getattr(mod, name), InternalDispatcher), (mod.__name__, name)
     _, _, pdg, _, ct = mods

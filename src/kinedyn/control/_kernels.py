@@ -587,7 +587,9 @@ def _clamp(J, G, flags, q, qd, lower, upper, M, L, idx, b, ws):
                 m += 1
 
 
-@light
+# (inlined at numba's level into _record, its one caller: each compiled level re-optimises
+# all it links, ABA included, so a level fewer is a tenth of a generated loop's compilation)
+@kernel(inline=True)
 def _deriv(ctrl, Jc, Gc, J, G, t, q, qd, z, flags, Kp, Kd, Gam, breaks, coeffs, tau_ff, tau_max,
            Cm, R, Y, ys, tau, qdd, zd, S, ws):
     """``qdd`` (and ``zd``) under the controller's torque ``tau``; 0, ``i + 1`` for a
