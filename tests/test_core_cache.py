@@ -379,3 +379,11 @@ def test_is_cached_says_whether_a_call_would_compile(tmp_path):
     kernel = root / "kinedyn" / "dynamics" / "_kernels.py"
     kernel.write_text(kernel.read_text() + "\n# an edit\n")
     assert run() == ["False", "True"]
+
+
+def test_is_cached_of_a_plain_function_is_false():
+    """Under ``NUMBA_DISABLE_JIT`` a kernel is its Python function: not cached, no error
+    (the tour's prewarm check and ``codegen="auto"`` ask it)."""
+    from kinedyn.kernels._jit import is_cached
+
+    assert is_cached(lambda x: x) is False

@@ -137,7 +137,10 @@ def ensure_cache(disp):
 
 def is_cached(disp) -> bool:
     """Whether a kernel's next call runs without compiling: compiled in this process, or
-    its machine code on disk for the current sources. Reads the cache's index only."""
+    its machine code on disk for the current sources. Reads the cache's index only. False
+    for a plain function (``NUMBA_DISABLE_JIT``), as the checks it replaced answered."""
+    if not hasattr(disp, "overloads"):
+        return False
     if disp.overloads:
         return True
     cache = ensure_cache(disp)
